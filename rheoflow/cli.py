@@ -1,0 +1,97 @@
+"""``rheoflow`` command line: run, validate, list.
+
+Exit codes are those of :mod:`rheoflow.errors` (0 ok, 1 internal error, 2 bad input, 3 no steady
+solution, 4 not converged). Errors print one line each; ``--debug`` shows the traceback.
+Only argparse is imported up front so that ``--help`` answers at once.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="rheoflow", description="Continuum models of dense granular and "
+                                "visco-plastic flows: pluggable rheologies, YAML in, HDF5 out.")
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def config_args(q):
+        q.add_argument("config", nargs="?", help="YAML config (omit for the built-in default: mu(I) "
+                                                 "glass beads on a 25 deg incline)")
+        q.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                       help="override a config key, e.g. --set geometry.theta_deg=24 (repeatable)")
+
+    run = sub.add_parser("run", help="solve a config and write one HDF5 result")
+    config_args(run)
+    run.add_argument("-o", "--output", help="result file (default: output.path, else <config name>.h5)")
+    run.add_argument("--overwrite", action="store_true", help="replace an existing result file")
+    val = sub.add_parser("validate", help="print the fully resolved config, or its errors")
+    config_args(val)
+    sub.add_parser("list", help="list registered rheologies, geometries and solvers")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return {"run": _run, "validate": _validate, "list": _list}[args.command](args)
+    except KeyboardInterrupt:
+        print("rheoflow: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # every error a user can act on is a RheoflowError
+        from .errors import RheoflowError
+
+        if args.debug:
+            raise
+        if isinstance(exc, RheoflowError):
+            for line in str(exc).splitlines() or [type(exc).__name__]:
+                print(f"rheoflow: error: {line}", file=sys.stderr)
+            return exc.exit_code
+        print(f"rheoflow: internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)",
+              file=sys.stderr)
+        return 1
+
+
+def _run(args) -> int:
+    from .api import run
+    from .config import load_config
+    from .errors import ConfigError, NotConvergedError
+
+    cfg = load_config(args.config, args.overrides)
+    out = Path(args.output or cfg.output.path or (Path(args.config).stem if args.config else "rheoflow") + ".h5")
+    if out.exists() and not args.overwrite:
+        raise ConfigError(f"output {out} exists; choose another path (-o) or pass --overwrite")
+    result = run(cfg)
+    result.save(out, overwrite=args.overwrite)
+    print(result.summary())
+    print(f"wrote      {out}")
+    if not result.converged:
+        raise NotConvergedError(f"{result.attrs.get('message')}; the unconverged result is in {out}")
+    return 0
+
+
+def _validate(args) -> int:
+    from .config import load_config
+
+    print(load_config(args.config, args.overrides).to_yaml(), end="")
+    return 0
+
+
+def _list(args) -> int:
+    from .registry import REGISTRIES
+
+    for kind, reg in REGISTRIES.items():
+        print(f"{kind}:")
+        for entry in reg.entries():
+            try:
+                doc = (reg.get(entry.name).__doc__ or "").strip().splitlines()[0]
+            except Exception as exc:
+                doc = f"FAILED TO LOAD: {exc}"
+            print(f"  {entry.name:<18} {entry.package:<24} {doc}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,37 @@
+"""Errors a user can act on, each with the CLI exit code it maps to.
+
+Exit codes (public contract, see README):
+    0  success
+    1  unexpected internal error (a bug: please report it with ``--debug`` output)
+    2  bad input: config, command line, missing file, existing output without --overwrite
+    3  no steady solution exists for the requested physics (e.g. slope at or above arctan(mu_2))
+    4  the solver did not converge (a result is still written, with ``converged = False``)
+"""
+
+
+class RheoflowError(Exception):
+    """Base of every error rheoflow reports to a user in one line."""
+
+    exit_code = 1
+
+
+class ConfigError(RheoflowError):
+    """Bad input: a config value, a command-line argument, a file."""
+
+    exit_code = 2
+
+
+class PluginError(ConfigError):
+    """A registry lookup or a plugin entry point that failed."""
+
+
+class NoSteadyFlowError(RheoflowError):
+    """The physics admits no steady solution for these parameters."""
+
+    exit_code = 3
+
+
+class NotConvergedError(RheoflowError):
+    """The nonlinear solver stopped before reaching its tolerance."""
+
+    exit_code = 4

@@ -1,0 +1,174 @@
+"""A solved run and its self-describing HDF5 file.
+
+Layout (public contract, docs/results.md):
+
+- root attributes: ``rheoflow_version``, ``rheology``, ``geometry``, ``solver``, ``converged``,
+  ``iterations``, ``wall_time_s``, ``config`` (the resolved YAML), and the solver's settings
+  (``strategy``, ``rtol``, ``linear_solver``, ``regularization``, ...);
+- ``/mesh/<axis>``: cell-centre coordinates [m] (``z``, and ``y`` for 2-D scenes);
+- ``/fields/<name>``: cell fields indexed [i_y, i_z], each with a ``units`` attribute;
+- ``/diagnostics``: scalar diagnostics as attributes, profiles as datasets (with ``units``);
+- ``/convergence/residual_history``: relative residual after each nonlinear iteration.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+import yaml
+
+from .errors import ConfigError
+
+FIELD_UNITS = {
+    "u": "m/s", "pressure": "Pa", "shear_rate": "1/s", "inertial_number": "1", "friction": "1",
+    "viscosity": "Pa s", "shear_stress": "Pa", "yielded": "1", "ill_posed": "1",
+}
+
+
+@dataclass
+class Result:
+    """Everything a run produced. ``attrs`` holds the root attributes, ``diagnostics`` the scalars of
+    ``/diagnostics`` and ``profiles`` its datasets; ``units`` maps dataset names to units."""
+
+    mesh: dict[str, np.ndarray]
+    fields: dict[str, np.ndarray]
+    converged: bool
+    iterations: int
+    residual_history: np.ndarray
+    attrs: dict = field(default_factory=dict)
+    diagnostics: dict = field(default_factory=dict)
+    profiles: dict[str, np.ndarray] = field(default_factory=dict)
+    units: dict[str, str] = field(default_factory=dict)
+    wall_time_s: float = 0.0
+
+    @property
+    def residual(self) -> float:
+        return float(self.residual_history[-1]) if len(self.residual_history) else float("nan")
+
+    @property
+    def config(self) -> dict:
+        return yaml.safe_load(self.attrs.get("config", "{}"))
+
+    @property
+    def u(self) -> np.ndarray:
+        return self.fields["u"]
+
+    # -- HDF5 -------------------------------------------------------------------------------------
+
+    def save(self, path: str | os.PathLike, overwrite: bool = False) -> Path:
+        """Write atomically: a temporary file in the same folder, renamed into place when complete.
+        An existing file is kept unless ``overwrite``."""
+        path = Path(path)
+        if path.exists() and not overwrite:
+            raise ConfigError(f"output {path} exists; choose another path (-o) or pass --overwrite")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        os.close(fd)
+        try:
+            self._write(tmp)
+            if overwrite:
+                os.replace(tmp, path)
+            else:
+                os.link(tmp, path)  # fails, rather than overwrites, if the file appeared meanwhile
+        except FileExistsError:
+            raise ConfigError(f"output {path} exists; choose another path (-o) or pass --overwrite")
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        return path
+
+    def _write(self, filename: str) -> None:
+        with h5py.File(filename, "w") as f:
+            for key, value in self.attrs.items():
+                f.attrs[key] = _attr(value)
+            f.attrs["converged"] = bool(self.converged)
+            f.attrs["iterations"] = int(self.iterations)
+            f.attrs["wall_time_s"] = float(self.wall_time_s)
+            for group, data in (("mesh", self.mesh), ("fields", self.fields)):
+                g = f.create_group(group)
+                for name, values in data.items():
+                    ds = g.create_dataset(name, data=np.asarray(values))
+                    ds.attrs["units"] = "m" if group == "mesh" else self.units.get(name, FIELD_UNITS.get(name, "1"))
+            diag = f.create_group("diagnostics")
+            for key, value in self.diagnostics.items():
+                diag.attrs[key] = _attr(value)
+            for name, values in self.profiles.items():
+                ds = diag.create_dataset(name, data=np.asarray(values))
+                ds.attrs["units"] = self.units.get(name, "1")
+            conv = f.create_group("convergence")
+            conv.create_dataset("residual_history", data=np.asarray(self.residual_history, float))
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> "Result":
+        """Rebuild a Result from its file alone."""
+        path = Path(path)
+        if not path.is_file():
+            raise ConfigError(f"result file {path} not found")
+        try:
+            f = h5py.File(path, "r")
+        except OSError as exc:
+            raise ConfigError(f"{path} is not an HDF5 result file ({exc})") from None
+        with f:
+            attrs = {k: _py(v) for k, v in f.attrs.items()}
+            units = {}
+            data = {}
+            for group in ("mesh", "fields"):
+                data[group] = {}
+                for name, ds in f.get(group, {}).items():
+                    data[group][name] = ds[()]
+                    units[name] = _py(ds.attrs.get("units", "1"))
+            diag = f.get("diagnostics")
+            diagnostics = {k: _py(v) for k, v in diag.attrs.items()} if diag is not None else {}
+            profiles = {n: ds[()] for n, ds in diag.items()} if diag is not None else {}
+            units.update({n: _py(ds.attrs.get("units", "1")) for n, ds in diag.items()} if diag is not None else {})
+            history = f["convergence/residual_history"][()] if "convergence" in f else np.array([])
+        return cls(mesh=data["mesh"], fields=data["fields"], converged=bool(attrs.pop("converged")),
+                   iterations=int(attrs.pop("iterations")), residual_history=history,
+                   wall_time_s=float(attrs.pop("wall_time_s")), attrs=attrs,
+                   diagnostics=diagnostics, profiles=profiles, units=units)
+
+    # -- text ---------------------------------------------------------------------------------------
+
+    def summary(self) -> str:
+        a, d = self.attrs, self.diagnostics
+        grid = " x ".join(str(len(v)) for v in self.mesh.values())
+        lines = [
+            f"model      {a.get('rheology_description', a.get('rheology'))}",
+            f"scene      {a.get('geometry_description', a.get('geometry'))}",
+            f"grid       {grid} cells ({a.get('reduction', '')})",
+            f"solver     {a.get('solver')} {a.get('strategy', '')}; regularisation {a.get('regularization')}",
+            f"converged  {self.converged} after {self.iterations} iterations, "
+            f"{a.get('linear_solves', '?')} linear solves, relative residual {self.residual:.2e}",
+        ]
+        for key, label, unit in (("surface_velocity", "surface velocity", "m/s"),
+                                 ("surface_velocity_max", "max surface velocity", "m/s"),
+                                 ("flow_rate", "flow rate", "m^2/s"), ("Q_star", "Q*", "")):
+            if key in d:
+                lines.append(f"{label:<10} {d[key]:.6g} {unit}".rstrip())
+        for note in d.get("notes", "").split("; ") if d.get("notes") else []:
+            lines.append(f"note       {note}")
+        lines.append(f"wall time  {self.wall_time_s:.3f} s")
+        return "\n".join(lines)
+
+
+def _attr(value):
+    if isinstance(value, dict):
+        return yaml.safe_dump(value, sort_keys=False)
+    if value is None:
+        return "none"
+    return value
+
+
+def _py(value):
+    if isinstance(value, bytes):
+        return value.decode()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+load = Result.load

@@ -1,0 +1,38 @@
+"""Pydantic building blocks shared by the run schema and every component's parameter model."""
+from __future__ import annotations
+
+import math
+
+from pydantic import BaseModel, ConfigDict, Field
+
+G = 9.81
+"""Gravitational acceleration [m/s^2] (physics.md section 1)."""
+
+
+class StrictModel(BaseModel):
+    """A parameter model that refuses unknown keys and cannot be mutated after validation."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Material(StrictModel):
+    """The grains (or the fluid): bulk density ``rho = phi * rho_s``."""
+
+    d: float = Field(0.53e-3, gt=0, description="grain diameter [m]")
+    rho_s: float = Field(2500.0, gt=0, description="grain density [kg/m^3]")
+    phi: float = Field(0.6, gt=0, lt=1, description="solid volume fraction [-], constant")
+
+    @property
+    def rho(self) -> float:
+        """Bulk density [kg/m^3]."""
+        return self.phi * self.rho_s
+
+    @property
+    def shear_rate_scale(self) -> float:
+        """Natural shear rate sqrt(g/d) [1/s]."""
+        return math.sqrt(G / self.d)
+
+    @property
+    def velocity_scale(self) -> float:
+        """Natural velocity sqrt(g d) [m/s]."""
+        return math.sqrt(G * self.d)

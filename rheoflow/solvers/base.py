@@ -1,0 +1,48 @@
+"""The ``Solver`` interface: ``solve(problem) -> Result``.
+
+A solver has a pydantic ``Params`` model (validated from the ``solver`` config section) and turns a
+:class:`~rheoflow.geometry.base.Problem` into a :class:`~rheoflow.result.Result` carrying the cell
+fields of the core contract and its convergence record. Register it under ``rheoflow.solvers``.
+"""
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import ClassVar
+
+import numpy as np
+from pydantic import BaseModel
+
+from ..geometry.base import Problem
+from ..result import Result
+
+
+class Solver(ABC):
+    Params: ClassVar[type[BaseModel]]
+
+    def __init__(self, params: BaseModel):
+        self.params = params
+
+    @abstractmethod
+    def solve(self, problem: Problem, initial: np.ndarray | None = None) -> Result:
+        """Solve ``problem``; ``initial`` is a starting velocity of shape ``problem.shape``."""
+
+    @property
+    def name(self) -> str:
+        return getattr(type(self), "registered_name", type(self).__name__)
+
+
+def cell_fields(problem: Problem, u: np.ndarray, shear_rate: np.ndarray, pressure: np.ndarray) -> dict:
+    """The core contract's cell fields from the velocity, the cell shear rate and the pressure.
+
+    ``yielded`` uses the stress criterion ``|tau| > tau_y(P)`` (physics.md section 4), never a
+    strain-rate threshold; ``friction`` is ``|tau|/P`` and ``inertial_number`` ``|gd| d/sqrt(P/rho_s)``."""
+    law, m = problem.rheology, problem.material
+    eta = law.viscosity(shear_rate, pressure)
+    tau = eta * shear_rate
+    with np.errstate(divide="ignore", invalid="ignore"):
+        friction = np.where(pressure > 0, tau / pressure, np.nan)
+        inertial = np.where(pressure > 0, shear_rate * m.d / np.sqrt(pressure / m.rho_s), np.nan)
+    yield_stress = law.yield_stress(pressure)
+    yielded = (tau > yield_stress) if np.any(yield_stress > 0) else shear_rate > 0
+    return {"u": u, "pressure": pressure, "shear_rate": shear_rate, "inertial_number": inertial,
+            "friction": friction, "viscosity": eta, "shear_stress": tau, "yielded": yielded.astype(np.int8)}

@@ -1,0 +1,116 @@
+"""FiPy finite-volume steady solver (the default backend, ``solver.backend: fipy``).
+
+FiPy provides the mesh (Grid1D / Grid2D, graded where the geometry asks), the variables, the
+boundary constraints and, for the Picard baseline, the terms and linear solver.
+Strategies (``solver.strategy``):
+
+- ``newton`` (default): exact Jacobian of the regularised discrete flux assembled from FiPy's mesh
+  connectivity (:mod:`rheoflow.solvers.operators`), line search, continuation in the regularisation
+  scale (:mod:`rheoflow.solvers.newton`).
+- ``picard``: fixed-point viscosity on FiPy's DiffusionTerm (:mod:`rheoflow.solvers.picard`).
+"""
+from __future__ import annotations
+
+import time
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, field_validator, model_validator
+
+from ..geometry.base import Problem
+from ..result import Result
+from ..schema import StrictModel
+from .base import Solver, cell_fields
+
+
+class FipyParams(StrictModel):
+    strategy: Literal["newton", "picard"] = Field("newton", description="nonlinear iteration")
+    cells: int | list[int] | None = Field(None, description="cells per axis; the scene's default if omitted")
+    rtol: float = Field(1e-10, gt=0, lt=1, description="relative residual |R|/|R(u=0)| to reach")
+    level_rtol: float = Field(1e-4, gt=0, lt=1,
+                              description="relative residual at the intermediate continuation levels")
+    max_iterations: int | None = Field(None, gt=0,
+                                       description="nonlinear iterations allowed (default 200 Newton, 20000 Picard)")
+    continuation: list[float] | None = Field(
+        None, description="regularisation scales before the target, in units of sqrt(g/d), decreasing; "
+                          "default: 1e-1, 1e-3, 1e-5, ... above the target")
+    line_search: bool = Field(True, description="backtracking line search in Newton")
+
+    @field_validator("cells")
+    @classmethod
+    def _positive_cells(cls, v):
+        for n in [v] if isinstance(v, int) else (v or []):
+            if n < 1:
+                raise ValueError(f"cell counts must be positive, got {n}")
+        return v
+
+    @model_validator(mode="after")
+    def _decreasing(self):
+        c = self.continuation
+        if c is not None and (any(x <= 0 for x in c) or any(a <= b for a, b in zip(c, c[1:]))):
+            raise ValueError(f"continuation scales must be positive and decreasing, got {c}")
+        return self
+
+
+def continuation_schedule(target: float, scales: list[float] | None) -> list[float]:
+    """Scales (units of sqrt(g/d)) from large to the target."""
+    if scales is None:
+        scales = [10.0**-k for k in range(1, 17, 2)]
+    return [s for s in scales if s > target] + [target]
+
+
+class FipySteady(Solver):
+    """FiPy finite-volume steady solver with Newton (default) or Picard iteration."""
+
+    Params = FipyParams
+
+    def solve(self, problem: Problem, initial: np.ndarray | None = None) -> Result:
+        from .newton import LINEAR_SOLVER as NEWTON_LU, newton
+        from .operators import Discretization
+        from .picard import LINEAR_SOLVER as PICARD_LU, picard
+
+        p = self.params
+        start = time.perf_counter()
+        disc = Discretization.build(problem)
+        law = problem.rheology
+        reg = law.regularization
+        if reg.kind == "none":
+            levels, scales = [law], []
+        else:
+            rate = problem.material.shear_rate_scale
+            scales = continuation_schedule(reg.eps / rate, p.continuation)
+            levels = [law.with_eps(s * rate) for s in scales]
+        u0 = np.zeros(len(disc.volumes)) if initial is None else _to_fipy_order(np.asarray(initial, float))
+        if p.strategy == "newton":
+            u, rec = newton(disc, levels, u0, p.rtol, p.level_rtol, p.max_iterations or 200, p.line_search)
+            linear_solver = NEWTON_LU
+        else:
+            u, rec = picard(disc, levels, u0, p.rtol, p.level_rtol, p.max_iterations or 20000)
+            linear_solver = PICARD_LU
+        fields = cell_fields(problem, u, disc.cell_shear_rate(u), disc.cell_pressure)
+        shape = problem.shape
+        result = Result(
+            mesh={a.name: a.centres for a in problem.axes},
+            fields={k: _from_fipy_order(v, shape) for k, v in fields.items()},
+            converged=rec.converged, iterations=rec.iterations,
+            residual_history=np.asarray(rec.history, float),
+            attrs={"solver": self.name, "strategy": p.strategy, "rtol": p.rtol, "level_rtol": p.level_rtol,
+                   "convergence_criterion": "relative residual |R|_2 / |R(u=0)|_2",
+                   "linear_solver": linear_solver, "linear_solves": rec.linear_solves,
+                   "regularization": reg.describe(), "regularization_kind": reg.kind,
+                   "regularization_eps_per_s": reg.eps,
+                   "continuation_scales": np.asarray(scales, float), "message": rec.message or "converged"},
+        )
+        result.wall_time_s = time.perf_counter() - start
+        return result
+
+
+def _from_fipy_order(values: np.ndarray, shape):
+    """FiPy numbers cells with the first axis fastest; results are indexed [i_axis0, i_axis1]."""
+    if shape is None or len(shape) == 1:
+        return np.asarray(values)
+    return np.asarray(values).reshape(shape[::-1]).T
+
+
+def _to_fipy_order(values: np.ndarray):
+    return values.T.reshape(-1) if values.ndim > 1 else values
