@@ -3,25 +3,27 @@
 Where the shear stress ``tau(z)`` and the pressure ``P(z)`` of a 1-D flow are known from equilibrium
 alone, any law gives the exact profile ``u(z) = u(0) + int_0^z gd(tau(s), P(s)) ds`` with ``gd`` its
 inverted flow curve (:meth:`Rheology.shear_rate`). The integral is evaluated by composite
-Gauss-Legendre quadrature (``NODES`` points between consecutive output points), far more accurate
-than any grid the solvers use.
+Gauss-Legendre quadrature (``NODES`` points per piece) on the output points merged with breakpoints
+graded geometrically toward both ends, where ``gd`` may have an integrable singularity (a free
+surface where P -> 0 gives ``gd ~ (h - z)^0.5`` for mu(I)): far more accurate than any solver grid.
 """
 from __future__ import annotations
 
 import numpy as np
 
 NODES = 12
+GRADED = 2.0 ** -np.arange(1, 40)
 
 
-def integrate_from(lower: float, rate, points: np.ndarray) -> np.ndarray:
-    """``int_lower^z rate(s) ds`` at every ``z`` of ``points`` (any order, all >= lower)."""
+def integrate_from(lower: float, rate, points: np.ndarray, upper: float | None = None) -> np.ndarray:
+    """``int_lower^z rate(s) ds`` at every ``z`` of ``points`` (any shape, all in [lower, upper])."""
     points = np.asarray(points, float)
-    order = np.argsort(points.ravel())
-    ends = np.concatenate([[lower], points.ravel()[order]])
+    top = max(points.max(initial=lower), lower if upper is None else upper)
+    span = top - lower
+    breaks = lower + span * np.concatenate([GRADED, 1 - GRADED, np.linspace(0, 1, 65)])
+    ends = np.unique(np.concatenate([[lower], breaks, points.ravel()]))
     x, w = np.polynomial.legendre.leggauss(NODES)
     a, b = ends[:-1, None], ends[1:, None]
     s = 0.5 * (b - a) * x + 0.5 * (a + b)
-    pieces = (0.5 * (b - a) * w * rate(s)).sum(axis=1)
-    out = np.empty(points.size)
-    out[order] = np.cumsum(pieces)
-    return out.reshape(points.shape)
+    cumulative = np.concatenate([[0.0], np.cumsum((0.5 * (b - a) * w * rate(s)).sum(axis=1))])
+    return cumulative[np.searchsorted(ends, points)]
