@@ -30,13 +30,15 @@ def _parser() -> argparse.ArgumentParser:
     val = sub.add_parser("validate", help="print the fully resolved config, or its errors")
     config_args(val)
     sub.add_parser("list", help="list registered rheologies, geometries and solvers")
+    from .study.cli import add_parser as add_study  # argparse only: keeps --help instant
+    add_study(sub)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return {"run": _run, "validate": _validate, "list": _list}[args.command](args)
+        return {"run": _run, "validate": _validate, "list": _list, "study": _study}[args.command](args)
     except KeyboardInterrupt:
         print("rheoflow: interrupted", file=sys.stderr)
         return 130
@@ -77,6 +79,12 @@ def _validate(args) -> int:
 
     print(load_config(args.config, args.overrides).to_yaml(), end="")
     return 0
+
+
+def _study(args) -> int:
+    from .study.cli import main as study_main
+
+    return study_main(args)
 
 
 def _list(args) -> int:

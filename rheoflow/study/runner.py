@@ -1,0 +1,164 @@
+"""Running a study: validate every case, skip the finished ones, run the rest, keep a table.
+
+Safety rules (issue 6):
+
+- every case is validated before any starts (:func:`rheoflow.study.sweep.expand`);
+- a case whose result file ``cases/<name>-<hash>.h5`` exists is not solved again: its row is read
+  back from the file (the hash in the name is that of the resolved config, so any change of
+  parameters gives a new file);
+- a failing case is recorded with its error and does not stop the others;
+- each result is written atomically (:meth:`Result.save`) by this process as soon as its case
+  finishes, and ``summary.csv`` is rewritten atomically after every case: an interrupted study loses
+  no finished case.
+"""
+from __future__ import annotations
+
+import sys
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+from pydantic import ValidationError
+
+from ..config import format_errors, read_yaml
+from ..errors import ConfigError, NoSteadyFlowError, RheoflowError
+from . import summary
+from .executors import executor_for
+from .progress import Progress
+from .schema import StudySchema
+from .sweep import Case, expand
+
+CASES = "cases"
+SUMMARY = "summary.csv"
+
+
+@dataclass
+class Study:
+    schema: StudySchema
+    name: str
+    folder: Path  # where the study file lives: relative paths in it are relative to this
+    cases: list[Case] = field(default_factory=list)
+
+    @property
+    def swept(self) -> list[str]:
+        return list(self.cases[0].values) if self.cases else []
+
+
+def load_study(source) -> Study:
+    """Read (a YAML path or a mapping) and validate a study and every one of its cases."""
+    if isinstance(source, (str, Path)):
+        path = Path(source)
+        data, folder, stem = read_yaml(path), path.parent, path.stem
+    else:
+        data, folder, stem = dict(source), Path("."), "study"
+    try:
+        schema = StudySchema.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(format_errors(exc, ("study",) if not isinstance(source, (str, Path)) else ())) from None
+    return Study(schema, schema.name or stem, folder, expand(schema, folder))
+
+
+def run_case(config: dict) -> dict:
+    """Solve one case (in a worker); return its row fields and, if it produced one, its Result."""
+    from ..api import run
+
+    start = time.perf_counter()
+    try:
+        result = run(config)
+    except NoSteadyFlowError as exc:
+        return {"status": "no_steady_flow", "error": str(exc), "wall_time_s": time.perf_counter() - start}
+    except RheoflowError as exc:
+        return {"status": "failed", "error": str(exc), "wall_time_s": time.perf_counter() - start}
+    except Exception as exc:  # a bug in one case must not stop the others; keep where it happened
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        return {"status": "failed", "error": f"{type(exc).__name__}: {exc} ({Path(where.filename).name}:"
+                f"{where.lineno})", "wall_time_s": time.perf_counter() - start}
+    return {"result": result}
+
+
+def result_row(result) -> dict:
+    scalars = {k: v for k, v in result.diagnostics.items() if isinstance(v, (int, float, str, bool))}
+    return {"status": "ok" if result.converged else "not_converged", "diagnostics": scalars,
+            "converged": bool(result.converged), "iterations": int(result.iterations),
+            "linear_solves": result.attrs.get("linear_solves", ""), "residual": result.residual,
+            "wall_time_s": float(result.wall_time_s), "error": "" if result.converged else result.attrs.get("message", "")}
+
+
+def run_study(study: Study, output: str | Path | None = None, scheduler: str | None = "config",
+              workers: int | None = None, progress: bool | None = None, plots: bool = True) -> Path:
+    """Run every unfinished case of ``study``; return the output folder.
+
+    ``scheduler``/``workers`` override the study's ``executor`` block (``"config"``: keep it)."""
+    from ..result import Result
+
+    ex = study.schema.executor
+    scheduler = ex.scheduler if scheduler == "config" else scheduler
+    workers = workers or ex.workers
+    out = Path(output or study.schema.output or study.name)
+    rows: list[dict] = []
+    todo: list[Case] = []
+    for case in study.cases:
+        row = {"case": case.name, "hash": case.hash, "values": case.values, "file": "",
+               "status": "not_run", "reused": False, "error": ""}
+        path = out / CASES / case.filename
+        if path.exists():
+            existing = Result.load(path)
+            if existing.attrs.get("case_hash") == case.hash:
+                row.update(result_row(existing), reused=True, file=f"{CASES}/{case.filename}")
+            else:
+                raise ConfigError(f"{path} exists but holds another config (case_hash "
+                                  f"{existing.attrs.get('case_hash')!r}); move it away")
+        else:
+            todo.append(case)
+        rows.append(row)
+    # connect (and fail on a dead scheduler) before writing anything
+    with executor_for(scheduler, workers, ex.connect_timeout_s) as executor:
+        (out / CASES).mkdir(parents=True, exist_ok=True)
+        (out / "study.yaml").write_text(yaml.safe_dump(study.schema.model_dump(), sort_keys=False))
+        table = out / SUMMARY
+        summary.write(table, rows, study.swept)
+        bar = Progress(len(study.cases), executor.slots, enabled=progress, reused=len(study.cases) - len(todo),
+                       failed=sum(r["status"] not in ("ok", "not_run") for r in rows))
+        try:
+            configs = [case.config.as_dict() for case in todo]
+            for i, outcome in executor.imap_unordered(run_case, configs):
+                case = todo[i]
+                row = rows[case.index]
+                result = outcome.pop("result", None)
+                if result is not None:
+                    result.attrs.update({"study": study.name, "case_name": case.name, "case_hash": case.hash,
+                                         "case_values": yaml.safe_dump(case.values, sort_keys=False)})
+                    result.save(out / CASES / case.filename)
+                    row.update(result_row(result), file=f"{CASES}/{case.filename}")
+                else:
+                    row.update(outcome)
+                summary.write(table, rows, study.swept)
+                bar.finished(row["status"] in ("ok",))
+        finally:
+            bar.close()
+    if plots and study.schema.plots:
+        from .plots import write_plots
+
+        write_plots(study, out, rows)
+    return out
+
+
+def counts(out: Path) -> dict:
+    rows = summary.read(Path(out) / SUMMARY)
+    tally: dict = {}
+    for row in rows:
+        tally[row["status"]] = tally.get(row["status"], 0) + 1
+    tally["reused"] = sum(bool(r["reused"]) for r in rows)
+    return tally
+
+
+def main_line(study: Study, out: Path) -> str:
+    c = counts(out)
+    parts = ", ".join(f"{v} {k}" for k, v in c.items() if v)
+    return f"study {study.name}: {len(study.cases)} cases ({parts}); table {out / SUMMARY}"
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit("use `rheoflow study`")

@@ -1,0 +1,99 @@
+"""The study file: a base run config, a sweep over config keys, per-model blocks, plots, an executor.
+
+    name: incline_slopes            # folder and plot titles (default: the file's stem)
+    description: ...
+    base: {rheology: {model: mu_i}, geometry: {kind: inclined_plane}}   # or a YAML path, relative
+    sweep:
+      product:                      # every combination (itertools.product, in the order written)
+        rheology.model: [mu_i, newtonian]
+        geometry.theta_deg: [21, 22, 23]
+      zip:                          # lists stepped together (equal lengths); a list of such
+        geometry.depth: [0.005, 0.01]   # mappings gives several zipped groups, each one axis
+        solver.cells: [100, 200]        # of the product
+    models:                         # merged into a case whose rheology.model is the key
+      newtonian: {rheology: {viscosity: 0.5}}
+    plots:
+      - {x: geometry.theta_deg, y: [flow_rate, surface_velocity], group_by: rheology.model}
+      - {profile: u, group_by: rheology.model}
+    executor: {scheduler: null, workers: 2}   # null: local processes; "local"; "tcp://host:port"
+
+Every key is checked here (unknown keys are errors); the cases themselves are checked by
+:func:`rheoflow.study.sweep.expand`, which validates every case before any runs.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import Field, field_validator
+
+from ..schema import StrictModel
+
+
+def _check_lists(sweep: dict, where: str) -> dict:
+    for key, values in sweep.items():
+        if not isinstance(values, list):
+            raise ValueError(f"{where}.{key}: expected a list of values, got {values!r}")
+        if not values:
+            raise ValueError(f"{where}.{key}: empty list, a sweep needs at least one value")
+    return sweep
+
+
+class Sweep(StrictModel):
+    product: dict[str, Any] = Field(default_factory=dict, description="key -> list; every combination")
+    zip: dict[str, Any] | list[dict[str, Any]] = Field(
+        default_factory=dict, description="key -> list, stepped together; or a list of such groups")
+
+    @field_validator("product")
+    @classmethod
+    def _product_lists(cls, v):
+        return _check_lists(v, "product")
+
+    @field_validator("zip")
+    @classmethod
+    def _zip_lists(cls, v):
+        groups = v if isinstance(v, list) else [v]
+        for k, group in enumerate(groups):
+            where = f"zip[{k}]" if isinstance(v, list) else "zip"
+            _check_lists(group, where)
+            lengths = {key: len(values) for key, values in group.items()}
+            if len(set(lengths.values())) > 1:
+                shown = ", ".join(f"{key} has {n}" for key, n in lengths.items())
+                raise ValueError(f"{where}: zipped lists must have equal lengths ({shown})")
+        return v
+
+    def zip_groups(self) -> list[dict[str, list]]:
+        return [g for g in (self.zip if isinstance(self.zip, list) else [self.zip]) if g]
+
+
+class Plot(StrictModel):
+    """One overlay figure: diagnostics ``y`` against ``x``, or a ``profile`` against its mesh axis,
+    one line per value of ``group_by`` (a swept key)."""
+
+    x: str | None = Field(None, description="swept key or diagnostic on the horizontal axis")
+    y: list[str] = Field(default_factory=list, description="diagnostics, one panel each")
+    profile: str | None = Field(None, description="field or /diagnostics profile to overlay, e.g. u")
+    axis: str | None = Field(None, description="mesh axis of the profile (default: the last, or the one "
+                                               "the profile has; 2-D fields are cut at the top row)")
+    group_by: str | None = Field(None, description="swept key: one line per value")
+    logx: bool = False
+    logy: bool = False
+    name: str | None = Field(None, description="PNG file name without suffix")
+
+
+class Executor(StrictModel):
+    scheduler: str | None = Field(None, description="null: local processes; 'local': a Dask LocalCluster; "
+                                                    "'tcp://HOST:PORT': an existing Dask scheduler")
+    workers: int = Field(2, ge=1, description="local worker processes (or LocalCluster workers)")
+    connect_timeout_s: float = Field(5.0, gt=0, description="give up on a scheduler that does not answer")
+
+
+class StudySchema(StrictModel):
+    name: str | None = Field(None, description="study name (default: the file's stem)")
+    description: str = ""
+    base: dict[str, Any] | str = Field(default_factory=dict, description="run config, inline or a YAML path")
+    sweep: Sweep = Sweep()
+    models: dict[str, dict[str, Any]] = Field(default_factory=dict,
+                                              description="rheology.model -> config block merged into its cases")
+    plots: list[Plot] = Field(default_factory=list)
+    executor: Executor = Executor()
+    output: str | None = Field(None, description="output folder (default: the study name)")

@@ -1,0 +1,172 @@
+"""Expanding a study into cases, each validated and named before any runs.
+
+The cases are the Cartesian product (in the order written) of the ``product`` lists and of the
+zipped groups (each group one axis whose values step together). A case's config is the base with
+its swept values assigned to their dotted keys, then the block of ``models`` for its rheology merged
+in (deeply; the swept values win). Each case is validated as a run config; any error is reported
+with the case it came from, and the whole study refuses to start.
+
+A case is named readably from its swept values and by a hash of its resolved config
+(:func:`config_hash`), so a re-run recognises a finished case by its file name alone, and a change of
+any parameter, swept or not, gives a new name.
+"""
+from __future__ import annotations
+
+import difflib
+import hashlib
+import itertools
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from ..config import RunConfig, load_config, read_yaml
+from ..errors import ConfigError
+from .schema import StudySchema
+
+HASH_LENGTH = 10
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run of a study: its swept values, its validated config, its name."""
+
+    index: int
+    values: dict  # dotted key -> value, in sweep order
+    config: RunConfig
+    hash: str
+
+    @property
+    def name(self) -> str:
+        return f"{readable_name(self.values)}-{self.hash}"
+
+    @property
+    def filename(self) -> str:
+        return f"{self.name}.h5"
+
+
+def config_hash(config: RunConfig) -> str:
+    """SHA-256 of the resolved config (every default filled in) minus ``output``, as canonical YAML."""
+    resolved = config.as_dict()
+    resolved.pop("output", None)
+    text = yaml.safe_dump(resolved, sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:HASH_LENGTH]
+
+
+def readable_name(values: dict) -> str:
+    """``model-mu_i_theta_deg-22.5``: the last part of each swept key and its value, file-name safe."""
+    parts = []
+    for key, value in values.items():
+        shown = "x".join(str(v) for v in value) if isinstance(value, list) else str(value)
+        parts.append(f"{key.rsplit('.', 1)[-1]}-{shown}")
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", "_".join(parts)) or "case"
+
+
+def assign(data: dict, key: str, value) -> None:
+    """Set a dotted key in a nested mapping, creating sections on the way."""
+    parts = key.split(".")
+    node = data
+    for depth, part in enumerate(parts[:-1]):
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise ConfigError(f"sweep key {key}: {'.'.join(parts[:depth + 1])} is a value, not a section")
+        node = child
+    node[parts[-1]] = value
+
+
+def merge(base: dict, block: dict) -> dict:
+    """``base`` with ``block`` merged in, recursively (``block`` wins)."""
+    out = dict(base)
+    for key, value in block.items():
+        out[key] = merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def flat_keys(data: dict, prefix: str = "") -> list[str]:
+    keys = []
+    for key, value in data.items():
+        dotted = f"{prefix}{key}"
+        keys.append(dotted)
+        if isinstance(value, dict):
+            keys.extend(flat_keys(value, dotted + "."))
+    return keys
+
+
+def base_config(study: StudySchema, folder: Path) -> dict:
+    if isinstance(study.base, str):
+        path = Path(study.base)
+        return read_yaml(path if path.is_absolute() else folder / path)
+    return dict(study.base)
+
+
+def combinations(study: StudySchema) -> list[dict]:
+    """Every case's swept values, as ``{dotted key: value}`` in sweep order."""
+    axes = [[{key: v} for v in values] for key, values in study.sweep.product.items()]
+    for group in study.sweep.zip_groups():
+        keys = list(group)
+        axes.append([dict(zip(keys, row)) for row in zip(*(group[k] for k in keys))])
+    return [{k: v for part in combo for k, v in part.items()} for combo in itertools.product(*axes)]
+
+
+def expand(study: StudySchema, folder: Path = Path(".")) -> list[Case]:
+    """Validate and name every case; raise one :class:`ConfigError` naming the first bad one."""
+    base = base_config(study, folder)
+    swept = [*study.sweep.product, *(k for g in study.sweep.zip_groups() for k in g)]
+    repeated = sorted({k for k in swept if swept.count(k) > 1})
+    if repeated:
+        raise ConfigError(f"sweep: {', '.join(repeated)} swept more than once")
+    try:
+        known = flat_keys(load_config(base).as_dict())
+    except ConfigError as exc:
+        raise ConfigError(f"base: {exc}") from None
+    cases, seen = [], {}
+    for index, values in enumerate(combinations(study)):
+        data = _deep(base)
+        for key, value in values.items():
+            assign(data, key, value)
+        model = (data.get("rheology") or {}).get("model", "mu_i") if isinstance(data.get("rheology"), dict) else None
+        if model in study.models:
+            data = merge(data, study.models[model])
+            for key, value in values.items():  # the swept value wins over the model block
+                assign(data, key, value)
+        try:
+            config = load_config(data)
+        except ConfigError as exc:
+            raise ConfigError(_case_error(exc, values, known)) from None
+        case = Case(index, values, config, config_hash(config))
+        if case.hash in seen:
+            raise ConfigError(f"sweep: cases {_show(seen[case.hash].values)} and {_show(values)} resolve to the "
+                              "same config (a swept key has no effect?)")
+        seen[case.hash] = case
+        cases.append(case)
+    unused = sorted(set(study.models) - {c.config.rheology.name for c in cases})
+    if unused:
+        raise ConfigError(f"models: block for {', '.join(unused)} matches no case (rheology.model values: "
+                          f"{', '.join(sorted({c.config.rheology.name for c in cases}))})")
+    return cases
+
+
+def _case_error(exc: ConfigError, values: dict, known: list[str]) -> str:
+    lines = []
+    for line in str(exc).splitlines():
+        key, sep, reason = line.partition(": ")
+        if sep and reason == "unknown key" and key in values:
+            close = difflib.get_close_matches(key, known, n=1)
+            hint = f"; did you mean {close[0]}?" if close else ""
+            lines.append(f"sweep key {key}: not a key of the run config{hint}")
+        else:
+            lines.append(f"case {_show(values)}: {line}" if values else line)
+    return "\n".join(lines)
+
+
+def _show(values: dict) -> str:
+    return ", ".join(f"{k}={v}" for k, v in values.items()) or "(base)"
+
+
+def _deep(data):
+    if isinstance(data, dict):
+        return {k: _deep(v) for k, v in data.items()}
+    if isinstance(data, list):
+        return [_deep(v) for v in data]
+    return data
