@@ -21,6 +21,7 @@ from pydantic import Field
 
 from ..errors import ConfigError, NoSteadyFlowError
 from ..schema import G, StrictModel
+from ..rheology.wellposedness import summarise as summarise_ill_posed
 from .base import Axis, Boundary, Geometry, Problem
 from .profiles import integrate_from
 
@@ -89,6 +90,9 @@ class InclinedPlane(Geometry):
         if not result.fields["yielded"].any():
             d["notes"] = ("static: no cell exceeds the yield stress (velocities are regularisation creep, "
                           "bounded by the regularisation scale)")
+        if "ill_posed" in result.fields:  # mu(I)-type laws: where the 2-D equations would be ill posed
+            d["ill_posed_fraction"], note = summarise_ill_posed(result.fields["ill_posed"], result.mesh)
+            d["notes"] = "; ".join(filter(None, [d.get("notes"), note]))
         return d, profiles
 
 

@@ -60,6 +60,12 @@ class Rheology(ABC):
         Geometries use it for exact 1-D profiles; laws override it where a closed form exists."""
         raise NotImplementedError(f"{self.name} has no inverse flow curve")
 
+    def ill_posed(self, inertial_number: np.ndarray) -> np.ndarray | None:
+        """Per point, True where the 2-D equations are ill posed (Barker et al., J. Fluid Mech. 779,
+        794 (2015)); None for laws that are not a friction function mu(I), where the criterion does
+        not apply. mu(I)-type laws inherit :class:`~rheoflow.rheology.wellposedness.FrictionLaw`."""
+        return None
+
     def stress(self, shear_rate, pressure) -> np.ndarray:
         """|tau| = eta |gd| [Pa]."""
         return self.viscosity(shear_rate, pressure) * np.abs(shear_rate)

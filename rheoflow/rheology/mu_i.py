@@ -20,6 +20,7 @@ from pydantic import Field, model_validator
 
 from ..schema import StrictModel
 from .base import YieldStressLaw
+from .wellposedness import FrictionLaw
 
 _TINY = 1e-150
 
@@ -36,7 +37,7 @@ class MuIParams(StrictModel):
         return self
 
 
-class MuI(YieldStressLaw):
+class MuI(FrictionLaw, YieldStressLaw):
     """mu(I) rheology (Jop, Forterre & Pouliquen 2006)."""
 
     Params = MuIParams
@@ -46,6 +47,11 @@ class MuI(YieldStressLaw):
         p = self.params
         i = np.asarray(inertial_number, dtype=float)
         return p.mu_s + (p.mu_2 - p.mu_s) * i / (p.I0 + i)
+
+    def friction_derivative(self, inertial_number: np.ndarray) -> np.ndarray:
+        """mu'(I) = (mu_2 - mu_s) I0 / (I0 + I)^2 (for the well-posedness criterion)."""
+        p = self.params
+        return (p.mu_2 - p.mu_s) * p.I0 / (p.I0 + np.asarray(inertial_number, dtype=float)) ** 2
 
     def inertial_number_for(self, mu: float) -> float:
         """The inverse of mu(I): I such that mu(I) = mu, for mu_s <= mu < mu_2."""

@@ -44,5 +44,9 @@ def cell_fields(problem: Problem, u: np.ndarray, shear_rate: np.ndarray, pressur
         inertial = np.where(pressure > 0, shear_rate * m.d / np.sqrt(pressure / m.rho_s), np.nan)
     yield_stress = law.yield_stress(pressure)
     yielded = (tau > yield_stress) if np.any(yield_stress > 0) else shear_rate > 0
-    return {"u": u, "pressure": pressure, "shear_rate": shear_rate, "inertial_number": inertial,
-            "friction": friction, "viscosity": eta, "shear_stress": tau, "yielded": yielded.astype(np.int8)}
+    fields = {"u": u, "pressure": pressure, "shear_rate": shear_rate, "inertial_number": inertial,
+              "friction": friction, "viscosity": eta, "shear_stress": tau, "yielded": yielded.astype(np.int8)}
+    ill_posed = law.ill_posed(inertial)  # None for laws that are not mu(I)-type
+    if ill_posed is not None:
+        fields["ill_posed"] = np.asarray(ill_posed).astype(np.int8)
+    return fields
