@@ -103,7 +103,7 @@ class DaskExecutor:
     def imap_unordered(self, fn: Callable, items: Iterable) -> Iterator[tuple[int, object]]:
         self._futures = [self._client.submit(fn, item, pure=False) for item in items]
         index = {f.key: i for i, f in enumerate(self._futures)}
-        for future in self._distributed.as_completed(self._futures):
+        for future in self._distributed.as_completed(self._futures, loop=self._client.loop):
             yield index[future.key], future.result()
 
     def describe(self) -> str:

@@ -29,12 +29,12 @@ from pydantic import Field, field_validator
 from ..schema import StrictModel
 
 
-def _check_lists(sweep: dict, where: str) -> dict:
+def _check_lists(sweep: dict, where: str = "") -> dict:
     for key, values in sweep.items():
         if not isinstance(values, list):
-            raise ValueError(f"{where}.{key}: expected a list of values, got {values!r}")
+            raise ValueError(f"{where}{key}: expected a list of values, got {values!r}")
         if not values:
-            raise ValueError(f"{where}.{key}: empty list, a sweep needs at least one value")
+            raise ValueError(f"{where}{key}: empty list, a sweep needs at least one value")
     return sweep
 
 
@@ -46,19 +46,19 @@ class Sweep(StrictModel):
     @field_validator("product")
     @classmethod
     def _product_lists(cls, v):
-        return _check_lists(v, "product")
+        return _check_lists(v)
 
     @field_validator("zip")
     @classmethod
     def _zip_lists(cls, v):
         groups = v if isinstance(v, list) else [v]
         for k, group in enumerate(groups):
-            where = f"zip[{k}]" if isinstance(v, list) else "zip"
+            where = f"group {k}: " if isinstance(v, list) else ""
             _check_lists(group, where)
             lengths = {key: len(values) for key, values in group.items()}
             if len(set(lengths.values())) > 1:
                 shown = ", ".join(f"{key} has {n}" for key, n in lengths.items())
-                raise ValueError(f"{where}: zipped lists must have equal lengths ({shown})")
+                raise ValueError(f"{where}zipped lists must have equal lengths ({shown})")
         return v
 
     def zip_groups(self) -> list[dict[str, list]]:
