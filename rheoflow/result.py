@@ -9,6 +9,9 @@ Layout (public contract, docs/results.md):
 - ``/fields/<name>``: cell fields indexed [i_y, i_z], each with a ``units`` attribute;
 - ``/diagnostics``: scalar diagnostics as attributes, profiles as datasets (with ``units``);
 - ``/convergence/residual_history``: relative residual after each nonlinear iteration.
+- transient runs only: ``/time/<name>`` one value per accepted step (``t``, ``dt``, ``surface_velocity``,
+  ``flow_rate``, ...) on an extensible axis (``maxshape=(None,)``); ``/snapshots/t`` the output times and
+  ``/snapshots/<field>`` the fields there, indexed [i_time, i_y, i_z].
 """
 from __future__ import annotations
 
@@ -27,6 +30,8 @@ FIELD_UNITS = {
     "u": "m/s", "pressure": "Pa", "shear_rate": "1/s", "inertial_number": "1", "friction": "1",
     "viscosity": "Pa s", "shear_stress": "Pa", "yielded": "1", "ill_posed": "1",
 }
+TIME_UNITS = {"t": "s", "dt": "s", "surface_velocity": "m/s", "flow_rate": "m^2/s",
+              "steady_residual": "1", "newton_iterations": "1"}
 
 
 @dataclass
@@ -44,6 +49,8 @@ class Result:
     profiles: dict[str, np.ndarray] = field(default_factory=dict)
     units: dict[str, str] = field(default_factory=dict)
     wall_time_s: float = 0.0
+    time: dict[str, np.ndarray] = field(default_factory=dict)  # transient: one value per step
+    snapshots: dict[str, np.ndarray] = field(default_factory=dict)  # transient: "t" and fields
 
     @property
     def residual(self) -> float:
@@ -101,6 +108,16 @@ class Result:
                 ds.attrs["units"] = self.units.get(name, "1")
             conv = f.create_group("convergence")
             conv.create_dataset("residual_history", data=np.asarray(self.residual_history, float))
+            if self.time:
+                g = f.create_group("time")
+                for name, values in self.time.items():
+                    ds = g.create_dataset(name, data=np.asarray(values), maxshape=(None,), chunks=True)
+                    ds.attrs["units"] = self.units.get(name, TIME_UNITS.get(name, "1"))
+            if self.snapshots:
+                g = f.create_group("snapshots")
+                for name, values in self.snapshots.items():
+                    ds = g.create_dataset(name, data=np.asarray(values))
+                    ds.attrs["units"] = "s" if name == "t" else FIELD_UNITS.get(name, "1")
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "Result":
@@ -126,10 +143,13 @@ class Result:
             profiles = {n: ds[()] for n, ds in diag.items()} if diag is not None else {}
             units.update({n: _py(ds.attrs.get("units", "1")) for n, ds in diag.items()} if diag is not None else {})
             history = f["convergence/residual_history"][()] if "convergence" in f else np.array([])
+            series = {group: {n: ds[()] for n, ds in f[group].items()} if group in f else {}
+                      for group in ("time", "snapshots")}
         return cls(mesh=data["mesh"], fields=data["fields"], converged=bool(attrs.pop("converged")),
                    iterations=int(attrs.pop("iterations")), residual_history=history,
                    wall_time_s=float(attrs.pop("wall_time_s")), attrs=attrs,
-                   diagnostics=diagnostics, profiles=profiles, units=units)
+                   diagnostics=diagnostics, profiles=profiles, units=units,
+                   time=series["time"], snapshots=series["snapshots"])
 
     # -- text ---------------------------------------------------------------------------------------
 

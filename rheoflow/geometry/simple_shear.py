@@ -1,0 +1,257 @@
+"""Plane (simple) shear between two rough plates: the rheometer scene of the paper's Fig. 1 inset.
+
+A gap ``H`` (``z`` from the fixed bottom plate to the top plate), a confining pressure ``P`` applied on
+the top plate, and either the top-plate velocity ``V`` (rate-controlled) or the shear stress ``tau``
+(stress-controlled). Momentum along the flow reads ``d tau / dz = 0`` in steady state: the shear stress
+is uniform across the gap (Jop, Forterre & Pouliquen, Nature 441, 727 (2006); GDR MiDi, Eur. Phys.
+J. E 14, 341 (2004)). Each case is reduced to what it needs:
+
+- no gravity (default): ``P`` is uniform too, so the state is homogeneous, ``|gd| = V/H`` and
+  ``tau = eta(|gd|, P) |gd|`` (rate-controlled), or ``|gd|`` the inverted flow curve at ``tau``
+  (stress-controlled: 0 at or below the yield stress, no steady state where no rate carries it).
+  This is a 0-D reduction: no mesh, no iteration, and the unregularised law. The result holds the
+  homogeneous state as one cell at mid-gap (``u = V/2``, exact for the linear profile).
+- ``gravity: true`` (along the gap, bottom plate below): ``P(z) = P + rho g (H - z)`` grows towards the
+  bottom, ``mu = tau/P`` falls, and shear localises under the top plate.
+  Rate-controlled: the 1-D problem ``d/dz(eta du/dz) = 0``, ``u(0) = 0``, ``u(H) = V``, solved on a mesh;
+  its exact solution (uniform ``tau`` fixed by ``int_0^H gd(tau, P(z)) dz = V``) is the reference.
+  Stress-controlled: equilibrium alone fixes ``tau`` everywhere, so the profile is the exact quadrature
+  ``u(z) = int_0^z gd(tau, P(s)) ds`` of the flow curve (no mesh solve, no stress boundary condition).
+"""
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ..errors import ConfigError, NoSteadyFlowError
+from ..result import Result
+from ..rheology.regularization import NONE
+from ..schema import G, StrictModel
+from .base import Axis, Boundary, Geometry, Problem
+from .profiles import integrate_from
+
+QUADRATURE_PANELS = 64  # Gauss-Legendre panels of the flux integral across the flowing band
+
+
+class SimpleShearParams(StrictModel):
+    gap: float = Field(0.01, gt=0, description="gap H between the plates [m]")
+    pressure: float = Field(100.0, gt=0, description="confining pressure P on the top plate [Pa]")
+    wall_velocity: float | None = Field(None, gt=0, description="top-plate velocity V [m/s] (rate-controlled)")
+    shear_stress: float | None = Field(None, ge=0, description="shear stress tau on the top plate [Pa] "
+                                                               "(stress-controlled)")
+    gravity: bool = Field(False, description="gravity along the gap (pressure grows towards the bottom plate)")
+
+    @model_validator(mode="after")
+    def _one_control(self):
+        given = [k for k in ("wall_velocity", "shear_stress") if getattr(self, k) is not None]
+        if len(given) != 1:
+            what = "both" if given else "neither"
+            raise ValueError(f"give exactly one of wall_velocity (rate-controlled) or shear_stress "
+                             f"(stress-controlled), got {what}")
+        return self
+
+
+def unregularised(law):
+    """The same law with its yield divergence left exact (``1/|gd|``): the flow curve itself."""
+    exact = copy.copy(law)
+    exact.regularization = NONE
+    return exact
+
+
+class SimpleShear(Geometry):
+    """Plane shear between rough plates, rate- or stress-controlled (0-D; 1-D with gravity)."""
+
+    Params = SimpleShearParams
+    default_cells = (200,)
+
+    @property
+    def rate_controlled(self) -> bool:
+        return self.params.wall_velocity is not None
+
+    def pressure_at(self, z):
+        """P [Pa] across the gap: the confining pressure, plus the weight above ``z`` with gravity."""
+        p = self.params
+        weight = self.material.rho * G if p.gravity else 0.0
+        return p.pressure + weight * (p.gap - np.asarray(z, float))
+
+    # -- the mesh problem (rate-controlled; also what a transient solver marches) ------------------
+
+    def problem(self, rheology, cells):
+        if not self.rate_controlled:
+            raise ConfigError("geometry.shear_stress: a stress-controlled simple shear has no mesh problem "
+                              "(its steady profile is exact by quadrature); use wall_velocity for "
+                              "a transient or mesh run")
+        if len(cells) != 1:
+            raise ConfigError(f"solver.cells: simple_shear is 1-D across the gap and takes one cell count, "
+                              f"got {list(cells)}")
+        p = self.params
+        reduction = ("1-D u(z) across the gap, P = P_top + rho g (H - z), moving top wall" if p.gravity
+                     else "1-D u(z) across the gap, uniform pressure, moving top wall")
+        return Problem(axes=(Axis.uniform("z", p.gap, cells[0]),),
+                       boundaries={"z_min": Boundary.wall(0.0), "z_max": Boundary.wall(p.wall_velocity)},
+                       pressure=lambda x: self.pressure_at(x["z"]), body_force=0.0, rheology=rheology,
+                       material=self.material, exact=lambda x: self.exact_profile(rheology, x["z"]),
+                       notes={"reduction": reduction})
+
+    def solve(self, solver, rheology, cells):
+        p = self.params
+        if getattr(solver, "transient", False):
+            return super().solve(solver, rheology, cells)
+        if not p.gravity:
+            return self._homogeneous(rheology)
+        if self.rate_controlled:
+            return super().solve(solver, rheology, cells)
+        return self._stress_quadrature(rheology, cells)
+
+    # -- exact answers ------------------------------------------------------------------------------
+
+    def _homogeneous(self, rheology) -> Result:
+        p, law = self.params, unregularised(rheology)
+        P = np.array(p.pressure)
+        if self.rate_controlled:
+            rate = np.array(p.wall_velocity / p.gap)
+            tau = law.stress(rate, P)
+            mode = "rate-controlled: |gd| = V/H, tau = eta(|gd|, P) |gd|"
+        else:
+            tau = np.array(float(p.shear_stress))
+            rate = self._rate(law, tau, P)
+            mode = "stress-controlled: |gd| from the inverted flow curve at tau (0 at or below yield)"
+        velocity = float(rate) * p.gap
+        result = self._exact_result(rheology, np.array([0.5 * p.gap]), np.array([0.5 * velocity]),
+                                    np.atleast_1d(rate), np.atleast_1d(tau), np.atleast_1d(P),
+                                    f"0-D homogeneous shear ({mode}); no mesh, no iteration")
+        result.diagnostics["wall_velocity"] = velocity
+        return result
+
+    def _stress_quadrature(self, rheology, cells) -> Result:
+        p, law = self.params, unregularised(rheology)
+        z = Axis.uniform("z", p.gap, cells[0]).centres
+        tau = np.full(z.shape, float(p.shear_stress))
+        top = self._rate(law, tau[-1:], self.pressure_at([p.gap]))  # raises where no rate carries tau
+
+        def rate(s):
+            return law.shear_rate(np.full(s.shape, float(p.shear_stress)), self.pressure_at(s))
+
+        zy = self._yield_height(law, float(p.shear_stress))
+        u = integrate_from(zy, rate, np.maximum(z, zy)) if top[0] > 0 else np.zeros_like(z)
+        result = self._exact_result(rheology, z, u, rate(z), tau, self.pressure_at(z),
+                                    "1-D exact quadrature u(z) = int_0^z gd(tau, P(s)) ds at the uniform "
+                                    "stress fixed by equilibrium; no mesh solve")
+        result.diagnostics["wall_velocity"] = self._flux(law, float(p.shear_stress))
+        return result
+
+    def _rate(self, law, tau, P):
+        try:
+            rate = law.shear_rate(tau, P)
+        except NotImplementedError:
+            raise ConfigError(f"geometry.shear_stress: {law.name} has no inverse flow curve; "
+                              "use wall_velocity (rate-controlled)") from None
+        if np.any(np.isinf(rate)):
+            limit = law.friction_limit()
+            raise NoSteadyFlowError(
+                f"no steady shear at geometry.shear_stress={self.params.shear_stress:g} Pa: tau/P = "
+                f"{float(np.max(tau / P)):.5g} reaches the limiting friction {limit:.5g} of {law.name}; "
+                "no shear rate carries this stress and the top plate accelerates without bound")
+        return rate
+
+    def wall_stress(self, rheology) -> float:
+        """Rate-controlled with gravity: the uniform tau [Pa] whose flow-curve profile carries V."""
+        p, law = self.params, unregularised(rheology)
+        top = p.pressure
+        lo = float(law.yield_stress(np.array(top)))
+        hi = max(2.0 * lo, 1e-300)
+        while self._flux(law, hi) < p.wall_velocity:
+            lo, hi = hi, 2.0 * hi
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if self._flux(law, mid) < p.wall_velocity else (lo, mid)
+            if hi - lo <= 1e-15 * hi:
+                break
+        return 0.5 * (lo + hi)
+
+    def _yield_height(self, law, tau) -> float:
+        """Height z_y below which |tau| does not exceed the yield stress (0 for a fluid)."""
+        p = self.params
+        if float(law.yield_stress(self.pressure_at(0.0))) < tau:
+            return 0.0
+        lo, hi = 0.0, p.gap
+        for _ in range(100):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if float(law.yield_stress(self.pressure_at(mid))) >= tau else (lo, mid)
+        return hi
+
+    def _flux(self, law, tau) -> float:
+        """int_0^H gd(tau, P(z)) dz, i.e. the top-plate velocity that the stress tau drives."""
+        p = self.params
+        zy = self._yield_height(law, tau)
+        if zy >= p.gap:
+            return 0.0
+        ends = np.linspace(zy, p.gap, QUADRATURE_PANELS + 1)[1:]
+        with np.errstate(invalid="ignore"):
+            total = integrate_from(zy, lambda s: law.shear_rate(np.full(s.shape, tau), self.pressure_at(s)), ends)
+        return float(total[-1]) if np.isfinite(total[-1]) else math.inf
+
+    def exact_profile(self, rheology, z):
+        """Exact steady u(z) [m/s] of the rate-controlled scene (the linear profile without gravity)."""
+        p, law = self.params, unregularised(rheology)
+        z = np.asarray(z, float)
+        if not p.gravity:
+            return p.wall_velocity * z / p.gap
+        try:
+            tau = self.wall_stress(rheology)
+        except NotImplementedError:
+            return None
+        zy = self._yield_height(law, tau)
+        return integrate_from(zy, lambda s: law.shear_rate(np.full(s.shape, tau), self.pressure_at(s)),
+                              np.maximum(z, zy))
+
+    def _exact_result(self, rheology, z, u, rate, tau, P, reduction) -> Result:
+        from ..solvers.base import cell_fields
+
+        shape = z.shape
+        problem = Problem(axes=(Axis("z", np.linspace(0.0, self.params.gap, shape[0] + 1)),),
+                          boundaries={}, pressure=self.pressure_at, body_force=0.0, rheology=rheology,
+                          material=self.material)
+        fields = cell_fields(problem, u, rate, P)
+        # the stress is known exactly (uniform); cell_fields would recompute it from the regularised law
+        yield_stress = rheology.yield_stress(P)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fields.update(shear_stress=tau, friction=tau / P, viscosity=np.where(rate > 0, tau / rate, np.inf),
+                          yielded=((tau > yield_stress) if np.any(yield_stress > 0) else rate > 0).astype(np.int8))
+        result = Result(mesh={"z": z}, fields=fields, converged=True, iterations=0,
+                        residual_history=np.array([]),
+                        attrs={"reduction": reduction, "method": "exact (flow curve of the law, unregularised)",
+                               "regularization": "none (exact)"})
+        result.diagnostics, result.profiles = self._state(rheology, result)
+        return result
+
+    # -- diagnostics --------------------------------------------------------------------------------
+
+    def diagnostics(self, problem, result):
+        d, profiles = self._state(problem.rheology, result)
+        u, z = result.u, result.mesh["z"]
+        d["wall_velocity"] = self.params.wall_velocity
+        exact = problem.exact(problem.cell_coords()) if problem.exact else None
+        if exact is not None and np.all(np.isfinite(exact)):
+            norm = np.linalg.norm(exact)
+            d["l2_error"] = float(np.linalg.norm(u - exact) / norm) if norm > 0 else float(np.linalg.norm(u))
+            profiles["u_exact"] = exact
+            result.units["u_exact"] = "m/s"
+            if self.params.gravity:
+                d["wall_stress_exact"] = self.wall_stress(problem.rheology)
+        return d, profiles
+
+    def _state(self, rheology, result):
+        """Scalars of the gap: stress, friction, I and rate at the top plate, the yielded fraction."""
+        f, p = result.fields, self.params
+        d = {"gap": p.gap, "pressure": p.pressure, "gravity": p.gravity,
+             "control": "rate" if self.rate_controlled else "stress",
+             "shear_stress": float(f["shear_stress"][-1]), "friction": float(f["friction"][-1]),
+             "inertial_number": float(f["inertial_number"][-1]), "shear_rate": float(f["shear_rate"][-1]),
+             "yielded_fraction": float(np.mean(f["yielded"]))}
+        if not np.any(f["yielded"]):
+            d["notes"] = "static: the stress does not exceed the yield stress anywhere (u = 0, exactly)"
+        return d, {}

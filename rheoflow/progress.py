@@ -1,0 +1,57 @@
+"""A dependency-free terminal progress bar for long runs.
+
+Written to stderr (stdout stays clean for summaries and pipes) and silent when stderr is not a
+terminal, so logs, CI and tests see nothing. Redraws at most ``MIN_INTERVAL_S`` apart.
+
+    with ProgressBar(total=t_end, label="t") as bar:
+        bar.update(t, note="dt 1e-3 s")
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+MIN_INTERVAL_S = 0.1
+WIDTH = 30
+
+
+class ProgressBar:
+    def __init__(self, total: float, label: str = "", stream=None, enabled: bool | None = None):
+        self.total = float(total)
+        self.label = label
+        self.stream = sys.stderr if stream is None else stream
+        isatty = getattr(self.stream, "isatty", None)
+        self.enabled = (bool(isatty and isatty()) if enabled is None else enabled)
+        self._last = -float("inf")
+        self._start = time.perf_counter()
+        self._drawn = False
+
+    def line(self, value: float, note: str = "") -> str:
+        """The text of the bar at ``value`` (of ``total``)."""
+        frac = min(max(value / self.total, 0.0), 1.0) if self.total > 0 else 1.0
+        filled = int(round(frac * WIDTH))
+        elapsed = time.perf_counter() - self._start
+        return (f"{self.label} [{'#' * filled}{'.' * (WIDTH - filled)}] {100 * frac:5.1f}% "
+                f"{elapsed:6.1f} s {note}").rstrip()
+
+    def update(self, value: float, note: str = "", force: bool = False) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if not force and now - self._last < MIN_INTERVAL_S:
+            return
+        self._last = now
+        self.stream.write("\r" + self.line(value, note) + "\033[K")
+        self.stream.flush()
+        self._drawn = True
+
+    def close(self) -> None:
+        if self.enabled and self._drawn:
+            self.stream.write("\n")
+            self.stream.flush()
+
+    def __enter__(self) -> "ProgressBar":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,98 @@
+"""Implicit time steps of ``rho V du/dt = R(u)`` with a local error estimate and a step-size controller.
+
+``R(u) = D flux(u) + f V`` is the finite-volume residual of :mod:`rheoflow.solvers.operators` (the
+integral of ``div(eta grad u) + f`` over each cell), so the semi-discrete momentum balance is
+``M du/dt = R(u)`` with the lumped mass ``M = rho V``. With the step ``h = t_{n+1} - t_n``, the previous
+step ``h_p`` and ``w = h/h_p``, the variable-step backward differentiation formulas are
+
+    BDF1 (backward Euler):  M (u_{n+1} - u_n) / h = R(u_{n+1}),
+    BDF2:  M [a0 u_{n+1} + a1 u_n + a2 u_{n-1}] / h = R(u_{n+1}),
+           a0 = (1 + 2w)/(1 + w),  a1 = -(1 + w),  a2 = w^2/(1 + w)
+
+(Hairer & Wanner, Solving ODEs II, sect. III.5; both A-stable, BDF2 second order on any step ratio).
+Each step is a nonlinear system ``F(u) = R(u) - M (a0 u + b)/h = 0``, solved by the core's Newton
+(:func:`rheoflow.solvers.newton.newton`) with the Jacobian ``J_R - a0 M/h``.
+
+Local error by Milne's device: the corrector minus an explicit predictor (polynomial extrapolation
+of the last p + 1 states) is ``(C + C*) u^(p+1)``, with ``C`` the corrector's and ``C*`` the predictor's
+error constants, so ``LTE = C/(C + C*) (u_c - u_p)``. Taylor expansion gives
+
+    BDF1, linear predictor:     C = h^2/2,               C* = h (h + h_p)/2
+    BDF2, quadratic predictor:  C = h^2 H1^2 / (6 (h_p + 2h)),   C* = h H1 H2 / 6,
+
+``H1 = h + h_p``, ``H2 = h + h_p + h_pp`` (``h = h_p = h_pp`` gives the textbook 2/9 and 1).
+The controller is the standard ``h_new = h * clip(0.9 err^(-1/(p+1)), 0.2, 5)`` on the weighted norm
+``err = max|LTE| / (rtol max|u| + atol)``; a step with ``err > 1`` is rejected.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+SAFETY, SHRINK_MIN, GROW_MAX = 0.9, 0.2, 5.0
+ORDER = {"backward_euler": 1, "bdf2": 2}
+
+
+@dataclass
+class StepOperator:
+    """``F(u) = R(u) - M (a0 u + b) / h`` and its Jacobian, shaped like a Discretization for ``newton``."""
+
+    disc: object
+    mass: np.ndarray  # rho V per cell
+    a0: float
+    history: np.ndarray  # b = a1 u_n + a2 u_{n-1}
+    h: float
+
+    @property
+    def volumes(self) -> np.ndarray:
+        return self.disc.volumes
+
+    def residual(self, u, rheology):
+        return self.disc.residual(u, rheology) - self.mass * (self.a0 * u + self.history) / self.h
+
+    def residual_and_jacobian(self, u, rheology):
+        R, J = self.disc.residual_and_jacobian(u, rheology)
+        F = R - self.mass * (self.a0 * u + self.history) / self.h
+        return F, (J - sp.diags(self.a0 * self.mass / self.h)).tocsc()
+
+
+def coefficients(order: int, h: float, h_prev: float | None):
+    """``(a0, a1, a2)`` of the BDF formula of ``order`` at step ``h`` after ``h_prev``."""
+    if order == 1:
+        return 1.0, -1.0, 0.0
+    w = h / h_prev
+    return (1 + 2 * w) / (1 + w), -(1 + w), w * w / (1 + w)
+
+
+def predict(times: list[float], states: list[np.ndarray], t: float) -> np.ndarray:
+    """Extrapolate the polynomial through the given (time, state) pairs to ``t`` (Lagrange form)."""
+    out = np.zeros_like(states[-1])
+    for i, (ti, ui) in enumerate(zip(times, states)):
+        weight = 1.0
+        for j, tj in enumerate(times):
+            if j != i:
+                weight *= (t - tj) / (ti - tj)
+        out = out + weight * ui
+    return out
+
+
+def milne_factor(order: int, h: float, past_steps: list[float]) -> float:
+    """``C/(C + C*)`` for the predictor through ``order + 1`` states (steps ``past_steps``, newest first)."""
+    if order == 1:
+        hp = past_steps[0]
+        return h / (2 * h + hp)
+    hp, hpp = past_steps[0], past_steps[1]
+    h1, h2 = h + hp, h + hp + hpp
+    c = h * h1 / (hp + 2 * h)  # C / (h H1 / 6)
+    return c / (c + h2)
+
+
+def error_norm(lte: np.ndarray, u: np.ndarray, rtol: float, atol: float) -> float:
+    return float(np.max(np.abs(lte)) / (rtol * np.max(np.abs(u)) + atol))
+
+
+def next_step(h: float, err: float, order: int) -> float:
+    factor = GROW_MAX if err <= 0 else SAFETY * err ** (-1.0 / (order + 1))
+    return h * min(GROW_MAX, max(SHRINK_MIN, factor))
