@@ -203,3 +203,23 @@ def test_cli_dry_run_lists_cases(tmp_path, capsys):
     assert main(["study", str(path), "--dry-run"]) == 0
     out = capsys.readouterr().out
     assert "theta_deg-22-" in out and "2 cases, all valid" in out
+
+
+def test_plots_are_written_beside_the_table(finished):
+    pytest.importorskip("matplotlib")
+    s, out = finished
+    from rheoflow.study.plots import write_plots
+    from rheoflow.study.schema import Plot
+
+    s.schema.plots[:] = [Plot(x="geometry.theta_deg", y=["flow_rate"], group_by="rheology.model"),
+                         Plot(profile="u", group_by="rheology.model", name="u_profiles")]
+    rows = [{**r, "values": {k: r[k] for k in s.swept}, "diagnostics": {"flow_rate": r["flow_rate"]}}
+            for r in summary.read(out / "summary.csv")]
+    paths = write_plots(s, out, rows)
+    assert [p.name for p in paths] == ["flow_rate_vs_geometry.theta_deg.png", "u_profiles.png"]
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in paths)
+
+
+def test_plot_needs_x_and_y_or_a_profile():
+    with pytest.raises(ConfigError, match="study.plots.0: a diagnostics plot needs x and y"):
+        load_study({"plots": [{"y": ["flow_rate"]}]})

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from ..schema import StrictModel
 
@@ -78,6 +78,14 @@ class Plot(StrictModel):
     logx: bool = False
     logy: bool = False
     name: str | None = Field(None, description="PNG file name without suffix")
+
+    @model_validator(mode="after")
+    def _one_kind(self):
+        if self.profile and (self.x or self.y):
+            raise ValueError("give either profile (a profile plot) or x and y (a diagnostics plot), not both")
+        if not self.profile and not (self.x and self.y):
+            raise ValueError("a diagnostics plot needs x and y (or give profile)")
+        return self
 
 
 class Executor(StrictModel):

@@ -1,0 +1,122 @@
+"""Comparison plots of a study (matplotlib, the ``plot`` extra), written as PNG beside summary.csv.
+
+Two kinds, both one line per value of ``group_by``:
+
+- diagnostics: each name of ``y`` against ``x`` (a swept key or a diagnostic), one panel per name,
+  from the rows of the table whose case converged;
+- profiles: the field or ``/diagnostics`` profile ``profile`` of every converged case against its mesh
+  axis; a 2-D field is cut along ``y`` at the top row (the free surface), so ``u`` gives the
+  surface-velocity profile across a channel.
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+from .summary import flatten
+
+
+def write_plots(study, out: Path, rows: list[dict]) -> list[Path]:
+    try:
+        import matplotlib
+    except ImportError:
+        import warnings
+
+        warnings.warn("comparison plots need matplotlib: pip install 'rheoflow[plot]'", stacklevel=2)
+        return []
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    written = []
+    ok = [r for r in rows if r["status"] == "ok"]
+    for k, plot in enumerate(study.schema.plots):
+        if plot.profile:
+            fig = _profiles(plt, plot, out, ok)
+            default = f"profile_{plot.profile}"
+        else:
+            fig = _diagnostics(plt, plot, ok)
+            default = "_".join([*plot.y, "vs", plot.x or "case"])
+        fig.suptitle(f"{study.name}{': ' + study.schema.description if study.schema.description else ''}",
+                     fontsize=9)
+        path = out / f"{plot.name or re.sub(r'[^A-Za-z0-9_.-]+', '_', default)}.png"
+        fig.savefig(path, dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        written.append(path)
+    return written
+
+
+def _groups(plot, rows):
+    groups: dict = {}
+    for row in rows:
+        flat = flatten(row)
+        label = flat.get(plot.group_by, "") if plot.group_by else ""
+        groups.setdefault(label, []).append(flat)
+    return groups
+
+
+def _label(plot, value):
+    return f"{plot.group_by.rsplit('.', 1)[-1]} = {value}" if plot.group_by else None
+
+
+def _diagnostics(plt, plot, rows):
+    fig, axes = plt.subplots(1, len(plot.y), figsize=(4.2 * len(plot.y), 3.4), squeeze=False)
+    for ax, name in zip(axes[0], plot.y):
+        for value, flats in _groups(plot, rows).items():
+            points = sorted((f[plot.x], f[name]) for f in flats if _number(f.get(plot.x)) and _number(f.get(name)))
+            if points:
+                x, y = np.array(points).T
+                ax.plot(x, y, "o-", ms=3, label=_label(plot, value))
+        ax.set_xlabel(plot.x)
+        ax.set_ylabel(name)
+        ax.set_xscale("log" if plot.logx else "linear")
+        ax.set_yscale("log" if plot.logy else "linear")
+        ax.grid(alpha=0.3)
+        if plot.group_by:
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def _profiles(plt, plot, out, rows):
+    from ..result import Result
+
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    unit = "1"
+    for value, flats in _groups(plot, rows).items():
+        for n, flat in enumerate(flats):
+            result = Result.load(out / flat["file"])
+            unit = result.units.get(plot.profile, unit)
+            x, y, axis = _profile(result, plot)
+            others = ", ".join(f"{k.rsplit('.', 1)[-1]}={v}" for k, v in flat.items()
+                               if k in (rows[0].get("values") or {}) and k != plot.group_by)
+            label = ", ".join(p for p in (_label(plot, value), others) if p)
+            ax.plot(x, y, label=label, color=f"C{list(_groups(plot, rows)).index(value) % 10}",
+                    alpha=1.0 if n == 0 else 0.6, lw=1.2)
+    ax.set_xlabel(f"{axis} [m]")
+    ax.set_ylabel(f"{plot.profile} [{unit}]")
+    ax.set_xscale("log" if plot.logx else "linear")
+    ax.set_yscale("log" if plot.logy else "linear")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=6)
+    fig.tight_layout()
+    return fig
+
+
+def _profile(result, plot):
+    data = result.profiles.get(plot.profile, result.fields.get(plot.profile))
+    if data is None:
+        known = sorted({*result.profiles, *result.fields})
+        raise ConfigError(f"plots.profile: {plot.profile!r} is neither a field nor a profile (known: {', '.join(known)})")
+    data = np.asarray(data)
+    names = list(result.mesh)
+    if data.ndim == 2:  # [i_y, i_z]: the top row, across the channel
+        return result.mesh[names[0]], data[:, -1], names[0]
+    axis = plot.axis or next((a for a in reversed(names) if len(result.mesh[a]) == len(data)), names[-1])
+    return result.mesh[axis], data, axis
+
+
+def _number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and np.isfinite(value)
