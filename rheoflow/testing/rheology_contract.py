@@ -1,0 +1,201 @@
+"""Contract tests for a rheology plugin (see :mod:`rheoflow.testing`)."""
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import annotated_types as at
+import numpy as np
+import pytest
+from pydantic import BaseModel
+
+from .. import registry
+from ..config import load_config, validate
+from ..errors import ConfigError
+from ..rheology.regularization import Regularization
+from ..schema import Material
+from .smoke import smoke_run
+
+KINDS = ("bercovier_engelman", "papanastasiou", "cap")
+EPS = 1e-2  # regularisation scale of the evaluation tests [1/s]
+
+
+def out_of_bounds(params_model: type[BaseModel]) -> list[tuple[str, float]]:
+    """(field, value) pairs that violate a numeric bound declared on the parameter model
+    (``gt``: the bound itself and a value below it; ``ge``: below; ``lt``: the bound; ``le``: above)."""
+    cases = []
+    for name, info in params_model.model_fields.items():
+        for bound in info.metadata:
+            if isinstance(bound, at.Gt):
+                cases += [(name, float(bound.gt)), (name, bound.gt - max(1.0, abs(bound.gt)))]
+            elif isinstance(bound, at.Ge):
+                cases.append((name, bound.ge - max(1.0, abs(bound.ge))))
+            elif isinstance(bound, at.Lt):
+                cases.append((name, float(bound.lt)))
+            elif isinstance(bound, at.Le):
+                cases.append((name, bound.le + max(1.0, abs(bound.le))))
+    return cases
+
+
+class RheologyContract:
+    """Subclass and set ``name``; optionally ``params`` (values used by the tests, defaults if empty)
+    and ``bad_params`` (extra ``(params, key)`` cases that must be refused, naming ``key``)."""
+
+    name: ClassVar[str]
+    params: ClassVar[dict] = {}
+    bad_params: ClassVar[list[tuple[dict, str]]] = []
+    material: ClassVar[Material] = Material()
+    pressures: ClassVar[tuple[float, ...]] = (1.0, 30.0, 1e3)  # [Pa], all positive
+    shear_rates: ClassVar[np.ndarray] = np.geomspace(1e-4, 1e3, 29)  # [1/s]
+
+    # -- helpers ------------------------------------------------------------------------------------
+
+    @property
+    def cls(self):
+        return registry.rheologies.get(self.name)
+
+    def law(self, kind: str = "none", eps: float = EPS):
+        cls = self.cls
+        return cls(cls.Params.model_validate(self.params), self.material, Regularization(kind, eps))
+
+    def kinds(self):
+        return KINDS if self.cls.needs_regularization else ("none",)
+
+    def grid(self):
+        return np.meshgrid(self.shear_rates, np.asarray(self.pressures, float), indexing="ij")
+
+    # -- schema -------------------------------------------------------------------------------------
+
+    def test_registered_and_documented(self):
+        cls = self.cls
+        assert cls.registered_name == self.name
+        assert issubclass(cls.Params, BaseModel)
+        assert (cls.__doc__ or "").strip(), f"{self.name}: the class needs a one-line docstring (rheoflow list)"
+        assert any(e.name == self.name for e in registry.rheologies.entries())
+
+    def test_params_round_trip(self):
+        params = self.cls.Params.model_validate(self.params)
+        assert self.cls.Params.model_validate(params.model_dump()) == params
+        cfg = validate({"rheology": {"model": self.name, **self.params}})
+        again = load_config(cfg.as_dict())
+        assert again.as_dict() == cfg.as_dict()
+        assert again.rheology.params == params
+
+    def test_unknown_key_rejected(self):
+        with pytest.raises(ConfigError, match=r"rheology\.no_such_parameter: unknown key"):
+            validate({"rheology": {"model": self.name, **self.params, "no_such_parameter": 1.0}})
+
+    def test_out_of_bounds_values_rejected(self):
+        cases = [({**self.params, key: value}, key) for key, value in out_of_bounds(self.cls.Params)]
+        cases += [({**self.params, **bad}, key) for bad, key in self.bad_params]
+        for bad, key in cases:
+            with pytest.raises(ConfigError) as err:
+                validate({"rheology": {"model": self.name, **bad}})
+            message = str(err.value)
+            assert f"rheology.{key}" in message or message.startswith("rheology"), message
+            assert "\n" not in message, f"one readable line per problem, got {message!r}"
+
+    def test_wrong_type_rejected(self):
+        for key, info in self.cls.Params.model_fields.items():
+            if info.annotation is float:
+                with pytest.raises(ConfigError, match=rf"rheology\.{key}: .*'not a number'"):
+                    validate({"rheology": {"model": self.name, **self.params, key: "not a number"}})
+
+    # -- evaluation ---------------------------------------------------------------------------------
+
+    def test_vectorised_and_broadcast(self):
+        for kind in self.kinds():
+            law = self.law(kind)
+            gd = self.shear_rates[:, None]
+            p = np.asarray(self.pressures, float)[None, :]
+            for method in (law.viscosity, law.viscosity_derivative):
+                table = method(gd, p)
+                assert table.shape == (len(self.shear_rates), len(self.pressures))
+                one = np.array([[float(method(g, q)) for q in p[0]] for g in gd[:, 0]])
+                np.testing.assert_allclose(table, one, rtol=1e-13, atol=0)
+            assert np.shape(law.yield_stress(p[0])) == p[0].shape
+
+    def test_viscosity_positive_and_bounded(self):
+        for kind in self.kinds():
+            law = self.law(kind)
+            gd, p = self.grid()
+            gd = np.concatenate([np.zeros((1, gd.shape[1])), gd])
+            p = np.concatenate([p[:1], p])
+            eta = law.viscosity(gd, p)
+            assert np.all(np.isfinite(eta)) and np.all(eta > 0), f"{kind}: eta must be finite and positive"
+
+    def test_stress_increases_with_shear_rate(self):
+        """A monotone flow curve makes the steady problem elliptic with a unique solution."""
+        for kind in self.kinds():
+            gd, p = self.grid()
+            tau = self.law(kind).stress(gd, p)
+            assert np.all(np.diff(tau, axis=0) > 0), f"{kind}: |tau| = eta |gd| must increase with |gd|"
+
+    def test_derivative_matches_finite_differences(self):
+        for kind in self.kinds():
+            law = self.law(kind)
+            gd, p = self.grid()
+            if kind == "cap":  # kink at |gd| = eps: keep away from it
+                gd = np.where(np.abs(gd / EPS - 1) < 0.1, 2 * EPS, gd)
+            h = 1e-6 * gd
+            exact = law.viscosity_derivative(gd, p)
+            f = law.viscosity
+            candidates = [(f(gd + h, p) - f(gd - h, p)) / (2 * h),  # one-sided ones accept a branch junction
+                          (f(gd + h, p) - f(gd, p)) / h, (f(gd, p) - f(gd - h, p)) / h]
+            scale = np.abs(f(gd, p)) / gd  # size of d eta / d|gd| for a power-law-like eta
+            error = np.min([np.abs(c - exact) for c in candidates], axis=0)
+            assert np.all(error <= 1e-4 * np.abs(exact) + 1e-7 * scale), f"{kind}: max error {error.max():.3g}"
+
+    def test_regularised_converges_to_the_law(self):
+        """At fixed |gd| >= 1/s, eta_eps -> eta as eps = 10, 0.1, 0.001 1/s falls."""
+        if not self.cls.needs_regularization:
+            pytest.skip(f"{self.name} needs no regularisation")
+        gd, p = self.grid()
+        keep = gd[:, 0] >= 1.0
+        gd, p = gd[keep], p[keep]
+        exact = self.law("none").viscosity(gd, p)
+        for kind in KINDS:
+            errors = [np.max(np.abs(self.law(kind, eps).viscosity(gd, p) / exact - 1)) for eps in (1e1, 1e-1, 1e-3)]
+            assert errors[0] >= errors[1] >= errors[2] and errors[0] > errors[2], f"{kind}: {errors}"
+            assert errors[2] < 1e-3, f"{kind}: {errors}"
+
+    def test_needs_regularization_declared_right(self):
+        """True exactly when the unregularised viscosity diverges as |gd| -> 0."""
+        law = self.law("none")
+        p = np.asarray(self.pressures, float)
+        ratio = law.viscosity(1e-10, p) / law.viscosity(1e-5, p)
+        if self.cls.needs_regularization:
+            assert np.all(ratio > 10), f"declares needs_regularization but eta stays bounded ({ratio})"
+        else:
+            assert np.all(ratio < 10), f"eta diverges as |gd| -> 0 ({ratio}): set needs_regularization = True"
+
+    def test_yield_stress_consistent_with_viscosity(self):
+        """tau_y(P) is the infimum of the unregularised flow curve: |tau| > tau_y(P) whenever |gd| > 0,
+        and the excess |tau| - tau_y falls towards 0 as |gd| -> 0 (by at least 5 % from 1e-6 to
+        1e-12 1/s: a logarithmic law such as mu_i_regularized approaches it that slowly)."""
+        law = self.law("none")
+        gd, p = self.grid()
+        assert np.all(law.yield_stress(p) >= 0)
+        assert np.all(law.stress(gd, p) > law.yield_stress(p)), "flows below its own yield stress"
+        pressures = np.asarray(self.pressures, float)
+        excess = [law.stress(rate, pressures) - law.yield_stress(pressures) for rate in (1e-6, 1e-12)]
+        assert np.all(excess[1] < 0.95 * excess[0]), f"yield_stress is below the flow curve's limit: {excess}"
+
+    def test_inverse_flow_curve(self):
+        """``shear_rate`` inverts |tau| = eta |gd| (unregularised) and is 0 below the yield stress."""
+        law = self.law("none")
+        gd, p = self.grid()
+        try:
+            back = law.shear_rate(law.stress(gd, p), p)
+        except NotImplementedError:
+            pytest.skip(f"{self.name} has no inverse flow curve (exact profiles unavailable)")
+        np.testing.assert_allclose(back, gd, rtol=1e-7)
+        tau_y = law.yield_stress(p)
+        below = law.shear_rate(0.999 * tau_y, p)
+        assert np.all(below[tau_y > 0] == 0)
+
+    # -- in every scene -----------------------------------------------------------------------------
+
+    @pytest.mark.parametrize("geometry", registry.geometries.names())
+    def test_smoke_run_on_every_geometry(self, geometry, tmp_path):
+        smoke_run(self.name, geometry, self.params, tmp_path)
