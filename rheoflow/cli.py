@@ -30,6 +30,21 @@ def _parser() -> argparse.ArgumentParser:
     val = sub.add_parser("validate", help="print the fully resolved config, or its errors")
     config_args(val)
     sub.add_parser("list", help="list registered rheologies, geometries and solvers")
+    fc = sub.add_parser("flowcurve", help="tabulate and plot laws' simple-shear flow curves mu(I) or tau(gd)")
+    fc.add_argument("configs", nargs="*", help="YAML configs whose material and rheology to use")
+    fc.add_argument("--law", dest="laws", action="append", default=[], help="a registered law with its "
+                    "defaults (repeatable; mu_i if nothing is given)")
+    fc.add_argument("--all", action="store_true", help="every registered law")
+    fc.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override a config key (material.* also applies to --law)")
+    fc.add_argument("--variable", choices=["inertial_number", "shear_rate"], default="inertial_number")
+    fc.add_argument("--min", type=float, help="smallest I (default 1e-4) or shear rate [1/s] (1e-2)")
+    fc.add_argument("--max", type=float, help="largest I (default 1) or shear rate [1/s] (1e3)")
+    fc.add_argument("--points", type=int, default=200, help="log-spaced points (default 200)")
+    fc.add_argument("--pressure", type=float, default=100.0, help="confining pressure [Pa] (default 100)")
+    fc.add_argument("-o", "--output", help="table: .h5/.hdf5 or .csv (without -o or --figure: print it)")
+    fc.add_argument("--figure", help="figure file (.png, .pdf, .svg), e.g. mu(I) as in the paper's Fig. 1")
+    fc.add_argument("--overwrite", action="store_true", help="replace an existing table")
     from .study.cli import add_parser as add_study  # argparse only: keeps --help instant
     add_study(sub)
     return p
@@ -38,7 +53,8 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return {"run": _run, "validate": _validate, "list": _list, "study": _study}[args.command](args)
+        return {"run": _run, "validate": _validate, "list": _list, "study": _study,
+                "flowcurve": _flowcurve}[args.command](args)
     except KeyboardInterrupt:
         print("rheoflow: interrupted", file=sys.stderr)
         return 130
@@ -79,6 +95,12 @@ def _validate(args) -> int:
 
     print(load_config(args.config, args.overrides).to_yaml(), end="")
     return 0
+
+
+def _flowcurve(args) -> int:
+    from .flowcurve import run_cli
+
+    return run_cli(args)
 
 
 def _study(args) -> int:

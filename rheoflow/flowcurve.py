@@ -1,0 +1,169 @@
+"""Flow curves: a law's steady simple-shear response, ``mu(I)`` or ``tau(|gd|)``, for calibration and comparison.
+
+In homogeneous plane shear at pressure ``P`` (physics.md 5c; the inset of Fig. 1 of Jop, Forterre &
+Pouliquen, Nature 441, 727 (2006)) a law gives ``tau = eta(|gd|, P) |gd|`` with the inertial number
+``I = |gd| d / sqrt(P / rho_s)`` and the friction ``mu = tau / P``. The curves use the unregularised
+law (the flow curve itself, as :mod:`rheoflow.geometry.simple_shear` does), evaluated on a
+log-spaced range of ``I`` or of ``|gd|``. Several laws go on one figure, like the paper's Fig. 1.
+
+    rheoflow flowcurve --law mu_i --law mu_i_regularized -o fig1.h5 --figure fig1.png
+    rheoflow flowcurve calibrated.yaml --variable shear_rate --min 1e-2 --max 1e3 -o curves.csv
+
+Output tables: HDF5 (``/flowcurves/<label>/{inertial_number, shear_rate, shear_stress, friction}``
+with ``units``; the group's attributes hold the law's description, ``pressure`` [Pa] and the material)
+or CSV (one row per point, columns ``law, inertial_number, shear_rate, shear_stress, friction``).
+"""
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ConfigError
+
+COLUMNS = {"inertial_number": "1", "shear_rate": "1/s", "shear_stress": "Pa", "friction": "1"}
+
+
+@dataclass
+class Curve:
+    label: str
+    description: str
+    pressure: float
+    material: dict
+    data: dict  # column -> array
+
+
+def evaluate(law, pressure: float, values: np.ndarray, variable: str = "inertial_number") -> dict:
+    """The flow curve of ``law`` at ``pressure`` [Pa] for the given I (or |gd| [1/s]) values."""
+    from .geometry.simple_shear import unregularised
+
+    m = law.material
+    values = np.asarray(values, float)
+    scale = np.sqrt(pressure / m.rho_s) / m.d  # |gd| = I sqrt(P/rho_s)/d
+    rate = values * scale if variable == "inertial_number" else values
+    tau = unregularised(law).stress(rate, np.full(rate.shape, pressure))
+    return {"inertial_number": rate / scale, "shear_rate": rate, "shear_stress": tau, "friction": tau / pressure}
+
+
+def sources(configs: list[str], laws: list[str], every: bool, overrides: list[str]) -> list[tuple[str, object]]:
+    """``(label, law)`` for each config file (its material and rheology), then each named law with
+    its defaults on the default material (or the material of ``--set material.*``)."""
+    from .config import load_config
+    from .registry import rheologies
+
+    names = list(laws) + ([n for n in rheologies.names() if n not in laws] if every else [])
+    if not configs and not names:
+        names = ["mu_i"]
+    out, seen = [], set()
+    for path in configs:
+        cfg = load_config(path, overrides)
+        out.append((Path(path).stem, cfg.build_rheology()))
+    for name in names:
+        cfg = load_config({"rheology": {"model": name}}, [o for o in overrides if o.startswith("material.")])
+        out.append((name, cfg.build_rheology()))
+    for label, _ in out:
+        if label in seen:
+            raise ConfigError(f"flowcurve: the law label {label!r} appears twice; rename one config file")
+        seen.add(label)
+    return out
+
+
+def curves(pairs, pressure: float, variable: str, lo: float, hi: float, points: int) -> list[Curve]:
+    if not pressure > 0:
+        raise ConfigError(f"flowcurve --pressure: must be positive, got {pressure:g} Pa")
+    if not 0 < lo < hi:
+        raise ConfigError(f"flowcurve --min/--max: need 0 < min < max, got min={lo:g}, max={hi:g}")
+    if points < 2:
+        raise ConfigError(f"flowcurve --points: need at least 2, got {points}")
+    values = np.geomspace(lo, hi, points)
+    return [Curve(label, law.describe(), pressure, law.material.model_dump(),
+                  evaluate(law, pressure, values, variable)) for label, law in pairs]
+
+
+def write(curves_: list[Curve], path: str | Path, overwrite: bool = False) -> Path:
+    """HDF5 (``.h5``, ``.hdf5``) or CSV (``.csv``), never over an existing file unless ``overwrite``."""
+    path = Path(path)
+    if path.exists() and not overwrite:
+        raise ConfigError(f"output {path} exists; choose another path (-o) or pass --overwrite")
+    suffix = path.suffix.lower()
+    if suffix not in (".h5", ".hdf5", ".csv"):
+        raise ConfigError(f"flowcurve -o {path}: the table must end in .h5, .hdf5 or .csv")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        if suffix == ".csv":
+            with open(tmp, "w", newline="") as fh:
+                w = csv.writer(fh)
+                w.writerow(["law", *(f"{c} [{u}]" for c, u in COLUMNS.items())])
+                for c in curves_:
+                    for row in zip(*(c.data[k] for k in COLUMNS)):
+                        w.writerow([c.label, *(f"{v:.10g}" for v in row)])
+        else:
+            import h5py
+            import yaml
+
+            with h5py.File(tmp, "w") as f:
+                f.attrs["content"] = "steady simple-shear flow curves (unregularised laws)"
+                for c in curves_:
+                    g = f.create_group(f"flowcurves/{c.label}")
+                    g.attrs.update({"rheology_description": c.description, "pressure": c.pressure,
+                                    "material": yaml.safe_dump(c.material, sort_keys=False)})
+                    for name, units in COLUMNS.items():
+                        g.create_dataset(name, data=c.data[name]).attrs["units"] = units
+        tmp.replace(path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def figure(curves_: list[Curve], path: str | Path, variable: str) -> Path:
+    """mu against I (log I), as in Fig. 1 of the paper, or tau against |gd| (log-log)."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise ConfigError("flowcurve --figure needs matplotlib: pip install 'rheoflow[plot]'") from None
+    fig, ax = plt.subplots(figsize=(5.5, 4.0), constrained_layout=True)
+    for c in curves_:
+        if variable == "inertial_number":
+            ax.semilogx(c.data["inertial_number"], c.data["friction"], label=c.label)
+        else:
+            ax.loglog(c.data["shear_rate"], c.data["shear_stress"], label=c.label)
+    if variable == "inertial_number":
+        ax.set(xlabel="inertial number I", ylabel=r"friction $\mu = \tau / P$")
+    else:
+        ax.set(xlabel=r"shear rate $|\dot\gamma|$ [1/s]", ylabel=r"shear stress $\tau$ [Pa]")
+    ax.set_title(f"steady simple shear, P = {curves_[0].pressure:g} Pa", fontsize="medium")
+    ax.legend(fontsize="small")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path
+
+
+def run_cli(args) -> int:
+    """The ``rheoflow flowcurve`` verb."""
+    variable = args.variable
+    default = (1e-4, 1.0) if variable == "inertial_number" else (1e-2, 1e3)
+    lo = default[0] if args.min is None else args.min
+    hi = default[1] if args.max is None else args.max
+    cs = curves(sources(args.configs, args.laws, args.all, args.overrides), args.pressure, variable, lo, hi,
+                args.points)
+    if not args.output and not args.figure:
+        x, y = ("inertial_number", "friction") if variable == "inertial_number" else ("shear_rate", "shear_stress")
+        for c in cs:
+            print(f"# {c.label}: {c.description}, P = {c.pressure:g} Pa")
+            print(f"{x:>16} {y:>16}")
+            for xv, yv in zip(c.data[x], c.data[y]):
+                print(f"{xv:16.6g} {yv:16.6g}")
+    if args.output:
+        print(f"wrote      {write(cs, args.output, args.overwrite)}")
+    if args.figure:
+        print(f"wrote      {figure(cs, args.figure, variable)}")
+    return 0
