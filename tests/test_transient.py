@@ -1,0 +1,221 @@
+"""The transient backend (``fipy_transient``) against analytic solutions, its own limits and the steady solver.
+
+- Newtonian start-up of a film (Stokes' first problem in a layer), series solution written here:
+  ``u = u_s(z) - sum_n 2 f h^2/(eta l_n^3) sin(l_n z/h) exp(-l_n^2 nu t/h^2)``, ``l_n = (n + 1/2) pi``.
+- mu(I) start-up on an incline (physics.md 7): the time to reach 99 % of the Bagnold velocity, in units
+  of ``(h/d)^1.5 sqrt(d/g)``, is independent of h and converged in grid, time step and regularisation.
+"""
+import math
+import warnings
+
+import h5py
+import numpy as np
+import pytest
+
+import rheoflow
+from rheoflow.config import load_config
+from rheoflow.geometry.base import Axis, Boundary, Problem
+from rheoflow.schema import G
+from rheoflow.solvers.fipy_transient import FipyTransient, IllPosedWarning
+
+D, RHO = 0.53e-3, 0.6 * 2500.0
+ETA, H_FILM, THETA = 1.0, 0.01, 25.0
+NU = ETA / RHO
+T_FILM = H_FILM**2 / NU  # viscous time of the film
+
+
+def film_series(z, t, terms=400):
+    f = RHO * G * math.sin(math.radians(THETA))
+    lam = (np.arange(terms) + 0.5) * np.pi
+    steady = f / ETA * (H_FILM * z - z * z / 2)
+    modes = 2 * f * H_FILM**2 / ETA * np.sin(np.outer(z, lam) / H_FILM) / lam**3 * np.exp(-lam**2 * NU * t / H_FILM**2)
+    return steady - modes.sum(axis=1)
+
+
+def film(**solver):
+    return rheoflow.run({"rheology": {"model": "newtonian", "viscosity": ETA},
+                         "geometry": {"kind": "inclined_plane", "theta_deg": THETA, "depth": H_FILM},
+                         "solver": {"backend": "fipy_transient", "cells": 400, **solver}})
+
+
+def rel_error(u, exact):
+    return np.linalg.norm(u - exact) / np.linalg.norm(exact)
+
+
+@pytest.mark.parametrize("scheme, order", [("backward_euler", 1), ("bdf2", 2)])
+def test_newtonian_film_start_up_observed_order_in_time(scheme, order):
+    t_out, errors = 0.5 * T_FILM, []
+    for steps in (10, 20, 40, 80):
+        dt = T_FILM / steps
+        r = film(scheme=scheme, adaptive=False, dt_initial=dt, dt_max=dt, t_end=t_out, output_times=[t_out],
+                 stop_at_steady=False)
+        assert r.snapshots["t"][-1] == pytest.approx(t_out, rel=1e-12)
+        errors.append(rel_error(r.snapshots["u"][-1], film_series(r.mesh["z"], t_out)))
+    rates = np.log2(np.array(errors[:-1]) / errors[1:])
+    assert np.all(rates > order - 0.1), (errors, rates)
+    assert np.all(rates < order + 0.4), (errors, rates)
+
+
+def test_newtonian_film_adaptive_steps_meet_the_tolerance_and_land_on_output_times():
+    times = [0.02 * T_FILM, 0.1 * T_FILM, 0.3 * T_FILM]
+    worst = []
+    for tol in (1e-3, 1e-5):
+        r = film(time_rtol=tol, t_end=times[-1], output_times=times)
+        np.testing.assert_allclose(r.snapshots["t"], times, rtol=1e-12)
+        worst.append(max(rel_error(u, film_series(r.mesh["z"], t)) for u, t in zip(r.snapshots["u"], times)))
+        assert np.all(np.diff(r.time["t"]) > 0) and r.attrs["steps"] == len(r.time["t"]) - 1
+    assert worst[1] < worst[0] / 5, worst
+    assert worst[1] < 2e-4, worst
+
+
+def test_newtonian_film_reaches_steady_state_and_stops():
+    r = film(t_end=100 * T_FILM, steady_rtol=1e-9)
+    assert r.attrs["steady_state_reached"] and r.attrs["t_final"] < 100 * T_FILM
+    assert r.residual_history[-1] <= 1e-9 and r.converged
+    assert rel_error(r.u, r.profiles["u_exact"]) < 1e-5  # the steady half-Poiseuille, to grid accuracy
+
+
+# -- mu(I) start-up on an incline ---------------------------------------------------------------------
+
+def startup(depth_d, cells=50, time_rtol=1e-5, scale=1e-6, steady=True):
+    h = depth_d * D
+    unit = (h / D) ** 1.5 * math.sqrt(D / G)
+    r = rheoflow.run({"geometry": {"kind": "inclined_plane", "theta_deg": 25.0, "depth": h},
+                      "rheology": {"regularization": {"scale": scale}},
+                      "solver": {"backend": "fipy_transient", "cells": cells, "t_end": 40 * unit,
+                                 "time_rtol": time_rtol, "steady_rtol": 1e-9, "stop_at_steady": steady}})
+    return r, unit
+
+
+def time_to_99_percent(r, unit):
+    """First time the top cell reaches 99 % of the Bagnold velocity there, by monotone cubic interpolation."""
+    from scipy.interpolate import PchipInterpolator
+    from scipy.optimize import brentq
+
+    target = 0.99 * r.profiles["u_exact"][-1]
+    t, v = r.time["t"], r.time["surface_velocity"]
+    i = int(np.argmax(v >= target))
+    assert i > 0, "never reached 99 %"
+    curve = PchipInterpolator(t, v)
+    return brentq(lambda x: curve(x) - target, t[i - 1], t[i]) / unit
+
+
+def test_mu_i_start_up_relaxes_to_the_steady_solver_answer():
+    r, _ = startup(10)
+    steady = rheoflow.run({"geometry": {"kind": "inclined_plane", "theta_deg": 25.0, "depth": 10 * D},
+                           "solver": {"cells": 50}})
+    assert r.attrs["steady_state_reached"]
+    assert rel_error(r.u, steady.u) < 1e-6
+    v = r.time["surface_velocity"]
+    assert np.max(v) < v[-1] * (1 + 1e-4)  # no overshoot beyond the time tolerance
+
+
+def test_mu_i_start_up_time_is_independent_of_depth():
+    t99 = [time_to_99_percent(*startup(depth)) for depth in (10, 40)]
+    assert t99[1] == pytest.approx(t99[0], rel=1e-3)
+    assert 1.0 < t99[0] < 10.0  # "a few" units (physics.md 7)
+
+
+def test_mu_i_start_up_time_converges_in_grid():
+    t99 = np.array([time_to_99_percent(*startup(10, cells=n, time_rtol=1e-6, steady=False)) for n in (50, 100, 200)])
+    diffs = np.abs(np.diff(t99))
+    assert diffs[1] < diffs[0] / 2, t99
+    assert diffs[1] < 2e-3 * t99[-1], t99
+
+
+def test_mu_i_start_up_time_converges_in_time_step():
+    t99 = np.array([time_to_99_percent(*startup(10, cells=100, time_rtol=tol, steady=False))
+                    for tol in (1e-4, 1e-5, 1e-6)])
+    diffs = np.abs(np.diff(t99))
+    assert diffs[1] < diffs[0] / 3, t99  # BDF2 under error control: about tol^(2/3)
+    assert diffs[1] < 3e-3 * t99[-1], t99
+
+
+def test_mu_i_start_up_time_converges_in_regularisation():
+    t99 = np.array([time_to_99_percent(*startup(10, scale=s, steady=False)) for s in (1e-4, 1e-6, 1e-8)])
+    assert np.ptp(t99) < 5e-4 * t99[-1], t99
+
+
+def test_static_slope_stays_at_rest_within_the_regularisation_bound():
+    h = 10 * D
+    r = rheoflow.run({"geometry": {"kind": "inclined_plane", "theta_deg": 20.0, "depth": h},
+                      "solver": {"backend": "fipy_transient", "cells": 50, "t_end": 1.0}})
+    # Bercovier-Engelman creep: tau/P = tan(theta) = mu_s gd/sqrt(gd^2 + eps^2) bounds gd (the rate part only slows it)
+    eps, ratio = 1e-6 * math.sqrt(G / D), math.tan(math.radians(20.0)) / math.tan(math.radians(20.9))
+    creep = eps * ratio / math.sqrt(1 - ratio**2)
+    assert r.converged and r.attrs["steady_state_reached"]
+    assert 0 < np.max(np.abs(r.u)) <= creep * h
+    assert not r.fields["yielded"].any()
+
+
+def test_simple_shear_start_up_with_gravity_reaches_the_exact_band():
+    r = rheoflow.run({"geometry": {"kind": "simple_shear", "gap": 0.01, "pressure": 100.0, "wall_velocity": 0.05,
+                                   "gravity": True},
+                      "solver": {"backend": "fipy_transient", "cells": 100, "t_end": 50.0, "steady_rtol": 1e-10}})
+    steady = rheoflow.run({"geometry": {"kind": "simple_shear", "gap": 0.01, "pressure": 100.0,
+                                        "wall_velocity": 0.05, "gravity": True}, "solver": {"cells": 100}})
+    assert r.attrs["steady_state_reached"] and "moving top wall" in r.attrs["reduction"]
+    assert rel_error(r.u, steady.u) < 1e-6
+
+
+# -- 2-D: the ill-posed region of mu(I) ---------------------------------------------------------------
+
+def channel(model):
+    cfg = load_config({"rheology": {"model": model}})
+    law, m = cfg.build_rheology(), cfg.material
+    width, depth, theta = 30 * m.d, 20 * m.d, math.radians(23.0)
+    return Problem(axes=(Axis.uniform("y", width / 2, 8), Axis.uniform("z", depth, 10)),
+                   boundaries={"y_min": Boundary.wall(), "y_max": Boundary.free(),
+                               "z_min": Boundary.wall(), "z_max": Boundary.free()},
+                   pressure=lambda x: m.rho * G * math.cos(theta) * (depth - x["z"]),
+                   body_force=m.rho * G * math.sin(theta), rheology=law, material=m)
+
+
+def test_2d_mu_i_reports_and_warns_about_the_ill_posed_region():
+    solver = FipyTransient(FipyTransient.Params(t_end=10 * math.sqrt(D / G), output_times=[1e-3]))
+    with pytest.warns(IllPosedWarning, match="ill-posed"):
+        r = solver.solve(channel("mu_i"))
+    assert r.fields["ill_posed"].shape == (8, 10) and r.fields["ill_posed"].any()
+    assert r.snapshots["ill_posed"].shape == (1, 8, 10)
+    assert 0 < r.attrs["ill_posed_fraction_max"] <= 1
+
+
+def test_2d_barker_gray_runs_the_same_scene_without_warning():
+    solver = FipyTransient(FipyTransient.Params(t_end=10 * math.sqrt(D / G)))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IllPosedWarning)
+        r = solver.solve(channel("mu_i_regularized"))
+    assert r.converged and not r.fields["ill_posed"].any() and r.attrs["ill_posed_fraction_max"] == 0
+
+
+# -- HDF5 and bad input -----------------------------------------------------------------------------
+
+def test_time_series_round_trip_through_hdf5(tmp_path):
+    r = film(t_end=0.1 * T_FILM, output_times=[0.0, 0.05 * T_FILM], stop_at_steady=False)
+    path = r.save(tmp_path / "film.h5")
+    with h5py.File(path) as f:
+        assert f["time/t"].maxshape == (None,) and f["time/surface_velocity"].attrs["units"] == "m/s"
+        assert f["time/flow_rate"].attrs["units"] == "m^2/s" and f["snapshots/u"].shape == (2, 400)
+    back = rheoflow.load(path)
+    for key, values in r.time.items():
+        np.testing.assert_array_equal(back.time[key], values)
+    np.testing.assert_array_equal(back.snapshots["u"], r.snapshots["u"])
+    assert np.all(back.snapshots["u"][0] == 0)  # from rest
+    # the flow rate of the series is the integral of u over the layer
+    np.testing.assert_allclose(back.time["flow_rate"][-1], np.sum(r.u) * H_FILM / 400, rtol=1e-12)
+
+
+@pytest.mark.parametrize("sets, needle", [
+    (["solver.t_end=0"], "solver.t_end"),
+    (["solver.t_end=-1"], "solver.t_end"),
+    (["solver.t_end=2", "solver.output_times=[0.5, 3]"], "outside [0, t_end = 2]"),
+    (["solver.output_times=[-0.1]"], "outside"),
+    (["geometry.kind=simple_shear", "geometry.shear_stress=50"], "stress-controlled"),
+])
+def test_bad_transient_input_exits_2_with_one_line(cli, sets, needle, tmp_path):
+    argv = ["run", "--set", "solver.backend=fipy_transient", "-o", tmp_path / "x.h5"]
+    for s in sets:
+        argv += ["--set", s]
+    code, _, err = cli(*argv)
+    assert code == 2 and needle in err and err.count("\n") == 1, err
+    assert not (tmp_path / "x.h5").exists()
