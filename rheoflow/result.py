@@ -164,6 +164,9 @@ class Result:
             f"converged  {self.converged} after {self.iterations} iterations, "
             f"{a.get('linear_solves', '?')} linear solves, relative residual {self.residual:.2e}",
         ]
+        if self.time:  # transient runs
+            lines.append(f"time       {a.get('steps')} steps ({a.get('rejected_steps_error', 0)} rejected), dt "
+                         f"{a.get('dt_min', float('nan')):.2e} .. {a.get('dt_max', float('nan')):.2e} s; {a.get('message')}")
         for key, label, unit in (("surface_velocity", "surface velocity", "m/s"),
                                  ("surface_velocity_max", "max surface velocity", "m/s"),
                                  ("flow_rate", "flow rate", "m^2/s"), ("Q_star", "Q*", "")):

@@ -224,6 +224,7 @@ class SimpleShear(Geometry):
         result = Result(mesh={"z": z}, fields=fields, converged=True, iterations=0,
                         residual_history=np.array([]),
                         attrs={"reduction": reduction, "method": "exact (flow curve of the law, unregularised)",
+                               "linear_solves": 0,
                                "regularization": "none (exact)"})
         result.diagnostics, result.profiles = self._state(rheology, result)
         return result
