@@ -47,6 +47,8 @@ def _parser() -> argparse.ArgumentParser:
     fc.add_argument("--overwrite", action="store_true", help="replace an existing table")
     from .study.cli import add_parser as add_study  # argparse only: keeps --help instant
     add_study(sub)
+    from .bench.cli import add_parser as add_bench
+    add_bench(sub)
     return p
 
 
@@ -54,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return {"run": _run, "validate": _validate, "list": _list, "study": _study,
-                "flowcurve": _flowcurve}[args.command](args)
+                "flowcurve": _flowcurve, "bench": _bench}[args.command](args)
     except KeyboardInterrupt:
         print("rheoflow: interrupted", file=sys.stderr)
         return 130
@@ -101,6 +103,12 @@ def _flowcurve(args) -> int:
     from .flowcurve import run_cli
 
     return run_cli(args)
+
+
+def _bench(args) -> int:
+    from .bench.cli import main as bench_main
+
+    return bench_main(args)
 
 
 def _study(args) -> int:

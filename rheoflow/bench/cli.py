@@ -1,0 +1,24 @@
+"""``rheoflow bench``: argparse only here (the parser is built on every command); the work is in
+:mod:`rheoflow.bench.report`."""
+from __future__ import annotations
+
+from pathlib import Path
+
+DEFAULT_THROUGHPUT = Path(__file__).resolve().parents[2] / "configs" / "studies" / "bench_throughput.yaml"
+
+
+def add_parser(sub) -> None:
+    q = sub.add_parser("bench", help="speed against error: work-precision, regularisation sensitivity, "
+                                     "executor throughput; writes docs/performance.md")
+    q.add_argument("--report", default="docs/performance.md", help="markdown page to (re)write")
+    q.add_argument("--quick", action="store_true", help="fewer grids and kinds (a minute or two)")
+    q.add_argument("--scenes", nargs="+", metavar="NAME", help="only these scenes (default: all)")
+    q.add_argument("--throughput-study", default=str(DEFAULT_THROUGHPUT), metavar="STUDY",
+                   help="study run by every executor (default: configs/studies/bench_throughput.yaml)")
+    q.add_argument("--no-throughput", action="store_true", help="skip the executor comparison")
+
+
+def main(args) -> int:
+    from .report import main as report_main
+
+    return report_main(args)

@@ -1,0 +1,139 @@
+"""``rheoflow bench``: run the work-precision sweeps, the regularisation-sensitivity report and the
+executor-throughput comparison, and write them as ``docs/performance.md`` with CSVs and PNGs beside it
+(in ``docs/performance/``). The page is regenerated whole by the one command; nothing in it is edited
+by hand.
+"""
+from __future__ import annotations
+
+import math
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+from . import sensitivity, throughput, work_precision
+from .scenes import REG_KINDS, scenes
+
+def main(args) -> int:
+    from ..errors import ConfigError
+
+    report = Path(args.report)
+    folder = report.with_suffix("")
+    folder.mkdir(parents=True, exist_ok=True)
+    chosen = scenes(args.quick)
+    if args.scenes:
+        unknown = sorted(set(args.scenes) - {s.name for s in chosen})
+        if unknown:
+            raise ConfigError(f"--scenes: unknown {', '.join(unknown)} (known: {', '.join(s.name for s in chosen)})")
+        chosen = [s for s in chosen if s.name in args.scenes]
+    from .. import run
+
+    run(None, ["solver.cells=10"])  # import FiPy once, outside every timing
+    start = time.perf_counter()
+    parts = [_header(args)]
+    skipped = []
+    for scene in chosen:
+        absent = work_precision.missing(scene)
+        if absent:
+            skipped.append(f"- `{scene.name}`: needs {', '.join(absent)}, not registered when this page was written")
+            continue
+        print(f"bench: work-precision {scene.name}", file=sys.stderr)
+        rows = work_precision.run_scene(scene)
+        work_precision.write_csv(folder / f"work_precision_{scene.name}.csv", rows)
+        png = work_precision.plot(folder / f"work_precision_{scene.name}.png", scene, rows)
+        parts.append(_work_section(scene, rows, png, report.parent))
+        if scene.sensitivity is not None:
+            print(f"bench: sensitivity {scene.name}", file=sys.stderr)
+            kinds = REG_KINDS[:1] if args.quick else REG_KINDS
+            srows = sensitivity.run_sensitivity(scene, kinds=kinds)
+            sensitivity.write_csv(folder / f"sensitivity_{scene.name}.csv", srows)
+            png = sensitivity.plot(folder / f"sensitivity_{scene.name}.png", scene, srows)
+            parts.append(_sensitivity_section(scene, srows, kinds, png, report.parent))
+    if not args.no_throughput:
+        print(f"bench: throughput {args.throughput_study}", file=sys.stderr)
+        parts.append(_throughput_section(args.throughput_study, throughput.run_throughput(args.throughput_study)))
+    if skipped:
+        parts.append("## Scenes not measured\n\n" + "\n".join(skipped) + "\n")
+    parts.append(f"_Whole run: {time.perf_counter() - start:.0f} s._\n")
+    tmp = report.with_name(f".{report.name}.tmp")
+    tmp.write_text("\n".join(parts))
+    os.replace(tmp, report)
+    print(f"wrote {report} and {folder}/")
+    return 0
+
+
+def _header(args) -> str:
+    import numpy
+    import scipy
+
+    command = "rheoflow bench" + (" --quick" if args.quick else "") + (
+        f" --scenes {' '.join(args.scenes)}" if args.scenes else "")
+    return (f"# Performance: speed against error\n\n"
+            f"Regenerated whole by `{command}` (about {'two' if args.quick else 'ten'} minutes); "
+            "do not edit by hand. Every number below was measured in that one run, on this machine: "
+            f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+            f"numpy {numpy.__version__}, scipy {scipy.__version__}.\n\n"
+            "Errors are relative; wall times include building the mesh and operators and the whole "
+            "continuation in the regularisation scale; peak memory is the peak of traced allocations "
+            "(tracemalloc: Python objects and numpy arrays, not SuperLU's workspace). Cases run one at a "
+            "time in one process, so timings do not compete for cores. Absolute times drift with the load "
+            "of a shared machine; compare rows of one table.\n")
+
+
+def _fmt(v, spec=".2e"):
+    if isinstance(v, bool) or v in ("", None):
+        return str(v)
+    if isinstance(v, float):
+        return "-" if not math.isfinite(v) else format(v, spec)
+    return str(v)
+
+
+def _work_section(scene, rows, png, root) -> str:
+    lines = [f"## Work-precision: {scene.title}\n",
+             f"Reference: {'the exact solution' if scene.reference == 'exact' else 'a Newton run on a grid twice as fine as the finest below, at the smallest regularisation scale'}. "
+             f"Data: `{Path('performance') / f'work_precision_{scene.name}.csv'}`.\n",
+             "| line | cells | conv. | iter | solves | time [s] | peak MB | err u (L2) | err Q | err u_surf |",
+             "|---|---:|:-:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['line']} | {r['cells']} | {'yes' if r.get('converged') else 'no'} | {_fmt(r.get('iterations', ''))}"
+                     f" | {_fmt(r.get('linear_solves', ''))} | {_fmt(r.get('wall_time_s', math.nan), '.3f')}"
+                     f" | {_fmt(r.get('peak_memory_mb', math.nan), '.1f')} | {_fmt(r.get('err_u_l2', math.nan))}"
+                     f" | {_fmt(r.get('err_flow_rate', math.nan))} | {_fmt(r.get('err_surface_velocity', math.nan))} |")
+    failed = [r for r in rows if r.get("error")]
+    if failed:
+        lines.append("\nNot converged or failed: " + "; ".join(f"{r['line']} at {r['cells']}: {r['error']}"
+                                                            for r in failed[:6]) + (" ..." if len(failed) > 6 else ""))
+    if png:
+        lines.append(f"\n![work-precision {scene.name}]({png.relative_to(root)})")
+    return "\n".join(lines) + "\n"
+
+
+def _sensitivity_section(scene, rows, kinds, png, root) -> str:
+    lines = [f"## Regularisation sensitivity: {scene.title}\n",
+             "Relative change of each diagnostic against its value at the smallest scale that converged "
+             "(`*`: that scale did not converge). Columns: eps in units of sqrt(g/d). "
+             f"Data: `{Path('performance') / f'sensitivity_{scene.name}.csv'}`. Fixed settings: "
+             f"`{_inline(scene.sensitivity)}`.\n"]
+    for kind in kinds:
+        lines.append(f"**{kind}**\n\n" + sensitivity.table(rows, kind))
+    if png:
+        lines.append(f"![sensitivity {scene.name}]({png.relative_to(root)})")
+    return "\n".join(lines) + "\n"
+
+
+def _throughput_section(study, rows) -> str:
+    lines = [f"## Executor throughput\n",
+             f"The study `{Path(study).name}` run fresh by each executor in turn (start-up included).\n",
+             "| executor | cases | ok | wall time [s] | cases/s | speed-up vs 1 process |", "|---|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['executor']} | {r['cases']} | {r['ok']} | {_fmt(r['wall_time_s'], '.2f')} | "
+                     f"{_fmt(r['cases_per_s'], '.2f')} | {_fmt(r['speedup'], '.2f')} |")
+    errors = [f"{r['executor']}: {r['error']}" for r in rows if r["error"]]
+    return "\n".join(lines) + ("\n\n" + "; ".join(errors) if errors else "") + "\n"
+
+
+def _inline(config: dict) -> str:
+    import yaml
+
+    return yaml.safe_dump(config, default_flow_style=True, width=10**6).strip()

@@ -1,0 +1,119 @@
+"""Regularisation sensitivity: how each diagnostic moves as the regularisation scale goes to zero.
+
+For a scene with a yield stress, on one fixed grid, the scale ``eps`` (units of sqrt(g/d)) runs over
+decades from 1e-1 to 1e-8 for each regularisation kind (Newton, continuation from above). For every
+scalar diagnostic ``D`` the report gives the relative change ``|D(eps) - D(eps_min)| / |D(eps_min)|``
+against the smallest scale that converged: the part of a result that is regularisation, at each eps.
+Creep in unyielded regions scales like eps (physics.md section 4), so converged diagnostics should
+move by O(eps) and settle; one that does not settle is dominated by the regularisation.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+from ..config import load_config
+from ..study.runner import run_case
+from ..study.sweep import merge
+from .scenes import REG_KINDS, Scene
+
+SCALES = [1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
+STATIC_KEYS = {"theta_deg", "depth", "width", "notes"}  # inputs echoed as diagnostics, not results
+
+
+def _is_result(key: str) -> bool:
+    """Diagnostics that are answers: not echoed inputs, not exact values, not errors against them."""
+    return key not in STATIC_KEYS and not key.endswith("_exact") and not key.endswith("_error")
+
+
+def run_sensitivity(scene: Scene, scales=SCALES, kinds=REG_KINDS) -> list[dict]:
+    rows = []
+    for kind in kinds:
+        runs = []
+        for scale in scales:
+            data = merge(scene.sensitivity, {"rheology": {"regularization": {"kind": kind, "scale": scale}}})
+            outcome = run_case(load_config(data).as_dict())
+            result = outcome.get("result")
+            runs.append((scale, result, outcome.get("error", "")))
+        converged = [(s, r) for s, r, _ in runs if r is not None and r.converged]
+        if not converged:
+            for scale, _, error in runs:
+                rows.append({"scene": scene.name, "kind": kind, "scale": scale, "converged": False,
+                             "diagnostic": "", "value": math.nan, "rel_change": math.nan, "error": error})
+            continue
+        eps_min, ref = converged[-1]
+        keys = [k for k, v in ref.diagnostics.items() if _number(v) and _is_result(k)]
+        for scale, result, error in runs:
+            ok = result is not None and result.converged
+            for key in keys:
+                value = result.diagnostics.get(key, math.nan) if result is not None else math.nan
+                base = ref.diagnostics[key]
+                change = abs(value - base) / abs(base) if base and _number(value) else math.nan
+                rows.append({"scene": scene.name, "kind": kind, "scale": scale, "converged": ok,
+                             "diagnostic": key, "value": value, "rel_change": change,
+                             "reference_scale": eps_min,
+                             "error": error or ("" if ok else result.attrs.get("message", ""))})
+    return rows
+
+
+def write_csv(path: Path, rows: list[dict]) -> Path:
+    cols = ["scene", "kind", "scale", "converged", "diagnostic", "value", "rel_change", "reference_scale", "error"]
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+    return path
+
+
+def table(rows: list[dict], kind: str) -> str:
+    """Markdown: one row per diagnostic, one column per scale, relative change (``*`` not converged)."""
+    mine = [r for r in rows if r["kind"] == kind and r["diagnostic"]]
+    if not mine:
+        return f"(no converged run with {kind})\n"
+    scales = sorted({r["scale"] for r in mine}, reverse=True)
+    lines = ["| diagnostic | " + " | ".join(f"{s:.0e}" for s in scales) + " |",
+             "|---|" + "---:|" * len(scales)]
+    for key in dict.fromkeys(r["diagnostic"] for r in mine):
+        cells = []
+        for s in scales:
+            r = next(x for x in mine if x["diagnostic"] == key and x["scale"] == s)
+            text = "0" if r["rel_change"] == 0 else (f"{r['rel_change']:.1e}" if _number(r["rel_change"]) else "-")
+            cells.append(text + ("" if r["converged"] else "*"))
+        lines.append(f"| {key} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot(path: Path, scene: Scene, rows: list[dict]) -> Path | None:
+    try:
+        import matplotlib
+    except ImportError:
+        return None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    kinds = list(dict.fromkeys(r["kind"] for r in rows if r["diagnostic"]))
+    fig, axes = plt.subplots(1, max(len(kinds), 1), figsize=(4.3 * max(len(kinds), 1), 3.6), squeeze=False)
+    for ax, kind in zip(axes[0], kinds):
+        mine = [r for r in rows if r["kind"] == kind and r["diagnostic"]]
+        for k, key in enumerate(dict.fromkeys(r["diagnostic"] for r in mine)):
+            pts = [(r["scale"], r["rel_change"]) for r in mine if r["diagnostic"] == key and r["converged"]
+                   and _number(r["rel_change"]) and r["rel_change"] > 0]
+            if pts:
+                ax.loglog(*zip(*pts), "o-", ms=3, lw=1, label=key, color=f"C{k % 10}")
+        ax.set_title(kind, fontsize=8)
+        ax.set_xlabel("regularisation scale eps / sqrt(g/d)")
+        ax.set_ylabel("|D(eps) - D(eps_min)| / |D(eps_min)|")
+        ax.grid(alpha=0.3, which="both")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=6)
+    fig.suptitle(f"regularisation sensitivity: {scene.title}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)

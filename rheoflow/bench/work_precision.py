@@ -1,0 +1,163 @@
+"""Work-precision sweeps: what each answer costs (wall time, iterations, linear solves, peak memory)
+against how accurate it is (relative L2 error of ``u``, of the flow rate, of the surface velocity).
+
+Each case of a scene (:mod:`rheoflow.bench.scenes`) runs in this process, one at a time, so the
+timings do not compete for the two cores: first timed (``wall_time_s``, measured by
+:func:`rheoflow.run`), then once more under :mod:`tracemalloc` for the peak of traced allocations
+(Python objects and numpy arrays; not SuperLU's internal workspace). The plot is the usual
+work-precision diagram (Hairer & Wanner, Solving ODEs II, sect. IV.10): error against wall time,
+log-log, one line per strategy (and regularisation), the points of a line being the grids.
+"""
+from __future__ import annotations
+
+import csv
+import math
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+from ..config import load_config
+from ..errors import ConfigError
+from ..geometry.profiles import integrate_from
+from ..registry import REGISTRIES
+from ..study.runner import result_row, run_case
+from ..study.schema import StudySchema
+from ..study.sweep import expand
+from .scenes import Scene
+
+COLUMNS = ["scene", "line", "cells", "strategy", "regularization", "scale", "status", "converged", "iterations",
+           "linear_solves", "wall_time_s", "peak_memory_mb", "err_u_l2", "err_flow_rate", "err_surface_velocity",
+           "error"]
+
+
+def missing(scene: Scene) -> list[str]:
+    """Components the scene needs that are not registered."""
+    return [need for need in scene.needs if need.split(":")[1] not in REGISTRIES[need.split(":")[0]].names()]
+
+
+def run_scene(scene: Scene) -> list[dict]:
+    cases = expand(StudySchema.model_validate(scene.study))
+    reference = _reference(scene, cases) if scene.reference == "finest" else None
+    rows = []
+    for case in cases:
+        config = case.config.as_dict()
+        outcome = run_case(config)
+        result = outcome.get("result")
+        row = _describe(scene, config)
+        if result is None:
+            row.update(status=outcome["status"], error=outcome["error"])
+            rows.append(row)
+            continue
+        info = result_row(result)
+        row.update({k: info[k] for k in ("status", "converged", "iterations", "linear_solves", "wall_time_s")},
+                   error=info["error"], peak_memory_mb=_peak_memory(config))
+        row.update(_errors(scene, case.config, result, reference))
+        rows.append(row)
+    return rows
+
+
+def _describe(scene, config) -> dict:
+    reg = config["rheology"]["regularization"]
+    cells = config["solver"]["cells"]
+    kind = reg["kind"]
+    strategy = config["solver"]["strategy"]
+    line = strategy if kind == "none" else f"{strategy}, {kind}"
+    if len({*_scales(scene)}) > 1:
+        line += f", eps={reg['scale']:g}"
+    return {"scene": scene.name, "line": line, "cells": "x".join(map(str, cells)) if isinstance(cells, list) else cells,
+            "strategy": strategy, "regularization": kind, "scale": reg["scale"] if kind != "none" else ""}
+
+
+def _scales(scene):
+    return scene.study["sweep"].get("product", {}).get("rheology.regularization.scale", [None])
+
+
+def _peak_memory(config) -> float:
+    tracemalloc.start()
+    try:
+        run_case(config)
+        return tracemalloc.get_traced_memory()[1] / 2**20
+    finally:
+        tracemalloc.stop()
+
+
+def _errors(scene, config, result, reference) -> dict:
+    d = result.diagnostics
+    if scene.reference == "exact":
+        q_exact = exact_flow_rate(config)
+        return {"err_u_l2": d.get("l2_error", math.nan),
+                "err_flow_rate": abs(d["flow_rate"] - q_exact) / abs(q_exact),
+                "err_surface_velocity": abs(d["surface_velocity"] / d["surface_velocity_exact"] - 1)
+                if "surface_velocity_exact" in d else math.nan}
+    out = {"err_u_l2": math.nan}
+    for column, key in scene.compare.items():
+        out[column] = abs(d[key] / reference.diagnostics[key] - 1) if key in d else math.nan
+    return out
+
+
+def exact_flow_rate(config) -> float:
+    """``Q = int_0^h u_exact(z) dz`` by Gauss quadrature of the exact 1-D profile."""
+    law = config.build_rheology()
+    geometry = config.geometry.cls(config.geometry.params, config.material)
+    problem = geometry.problem(law, config.cells())
+    h = problem.axes[0].faces[-1]
+    return float(integrate_from(0.0, lambda z: problem.exact({"z": z}), np.array([h]))[0])
+
+
+def _reference(scene, cases):
+    finest = max(cases, key=lambda c: np.prod(c.config.cells()))
+    data = finest.config.as_dict()
+    data["solver"].update(strategy="newton", cells=[2 * n for n in finest.config.cells()])
+    if data["rheology"]["regularization"]["kind"] != "none":
+        data["rheology"]["regularization"]["scale"] = min(c.config.regularization.scale for c in cases)
+    outcome = run_case(load_config(data).as_dict())
+    if "result" not in outcome or not outcome["result"].converged:
+        raise ConfigError(f"bench {scene.name}: the reference run failed: {outcome.get('error', 'not converged')}")
+    return outcome["result"]
+
+
+def write_csv(path: Path, rows: list[dict]) -> Path:
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+    return path
+
+
+def plot(path: Path, scene: Scene, rows: list[dict]) -> Path | None:
+    try:
+        import matplotlib
+    except ImportError:
+        return None
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    metrics = [m for m in ("err_u_l2", "err_flow_rate", "err_surface_velocity")
+               if any(_finite(r.get(m)) for r in rows)]
+    fig, axes = plt.subplots(1, len(metrics), figsize=(4.3 * len(metrics), 3.6), squeeze=False)
+    lines = list(dict.fromkeys(r["line"] for r in rows))
+    for ax, metric in zip(axes[0], metrics):
+        for k, line in enumerate(lines):
+            pts = [(r["wall_time_s"], r[metric], r["converged"]) for r in rows
+                   if r["line"] == line and _finite(r.get(metric)) and r[metric] > 0]
+            if not pts:
+                continue
+            t, e, ok = map(np.array, zip(*pts))
+            ax.loglog(t, e, "-", color=f"C{k}", label=line, lw=1)
+            ax.loglog(t[ok], e[ok], "o", color=f"C{k}", ms=3)
+            ax.loglog(t[~ok], e[~ok], "x", color=f"C{k}", ms=5)
+        ax.set_xlabel("wall time [s]")
+        ax.set_ylabel(f"relative error ({metric.removeprefix('err_')})")
+        ax.grid(alpha=0.3, which="both")
+    axes[0][0].legend(fontsize=6)
+    fig.suptitle(f"work-precision: {scene.title} (x: not converged)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and math.isfinite(v)
