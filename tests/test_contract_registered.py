@@ -11,4 +11,4 @@ def _contract_classes(base, names):
 
 globals().update(_contract_classes(RheologyContract, registry.rheologies.names()))
 globals().update(_contract_classes(GeometryContract, registry.geometries.names()))
-globals().update(_contract_classes(SolverContract, ["fipy"]))
+globals().update(_contract_classes(SolverContract, registry.solvers.names()))
