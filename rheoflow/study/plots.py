@@ -31,8 +31,9 @@ def write_plots(study, out: Path, rows: list[dict]) -> list[Path]:
     import matplotlib.pyplot as plt
 
     written = []
-    ok = [r for r in rows if r["status"] == "ok"]
     for k, plot in enumerate(study.schema.plots):
+        ok = [r for r in rows if r["status"] == "ok" and all(flatten(r).get(key) == value
+                                                               for key, value in plot.where.items())]
         if plot.profile:
             fig = _profiles(plt, plot, out, ok)
             default = f"profile_{plot.profile}"
@@ -65,10 +66,12 @@ def _diagnostics(plt, plot, rows):
     fig, axes = plt.subplots(1, len(plot.y), figsize=(4.2 * len(plot.y), 3.4), squeeze=False)
     for ax, name in zip(axes[0], plot.y):
         for value, flats in _groups(plot, rows).items():
-            points = sorted((f[plot.x], f[name]) for f in flats if _number(f.get(plot.x)) and _number(f.get(name)))
-            if points:
-                x, y = np.array(points).T
-                ax.plot(x, y, "o-", ms=3, label=_label(plot, value))
+            points = [(f[plot.x], f[name]) for f in flats if f.get(plot.x) not in (None, "") and _number(f.get(name))]
+            if all(_number(x) for x, _ in points):
+                points.sort()
+            if points:  # categorical x (a law's name) keeps the sweep order
+                x, y = zip(*points)
+                ax.plot([str(v) if isinstance(v, str) else v for v in x], y, "o-", ms=3, label=_label(plot, value))
         ax.set_xlabel(plot.x)
         ax.set_ylabel(name)
         ax.set_xscale("log" if plot.logx else "linear")

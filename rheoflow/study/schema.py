@@ -75,6 +75,8 @@ class Plot(StrictModel):
     axis: str | None = Field(None, description="mesh axis of the profile (default: the last, or the one "
                                                "the profile has; 2-D fields are cut at the top row)")
     group_by: str | None = Field(None, description="swept key: one line per value")
+    where: dict[str, Any] = Field(default_factory=dict, description="only the cases with these values, "
+                                                                   "e.g. {geometry.kind: heap}")
     logx: bool = False
     logy: bool = False
     name: str | None = Field(None, description="PNG file name without suffix")
