@@ -1,7 +1,6 @@
 """Contract tests for a rheology plugin (see :mod:`rheoflow.testing`)."""
 from __future__ import annotations
 
-import math
 from typing import ClassVar
 
 import annotated_types as at
