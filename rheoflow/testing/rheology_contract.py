@@ -3,7 +3,6 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-import annotated_types as at
 import numpy as np
 import pytest
 from pydantic import BaseModel
@@ -24,14 +23,14 @@ def out_of_bounds(params_model: type[BaseModel]) -> list[tuple[str, float]]:
     (``gt``: the bound itself and a value below it; ``ge``: below; ``lt``: the bound; ``le``: above)."""
     cases = []
     for name, info in params_model.model_fields.items():
-        for bound in info.metadata:
-            if isinstance(bound, at.Gt):
+        for bound in info.metadata:  # pydantic keeps Field(gt=..., ...) as annotated-types objects
+            if getattr(bound, "gt", None) is not None:
                 cases += [(name, float(bound.gt)), (name, bound.gt - max(1.0, abs(bound.gt)))]
-            elif isinstance(bound, at.Ge):
+            elif getattr(bound, "ge", None) is not None:
                 cases.append((name, bound.ge - max(1.0, abs(bound.ge))))
-            elif isinstance(bound, at.Lt):
+            elif getattr(bound, "lt", None) is not None:
                 cases.append((name, float(bound.lt)))
-            elif isinstance(bound, at.Le):
+            elif getattr(bound, "le", None) is not None:
                 cases.append((name, bound.le + max(1.0, abs(bound.le))))
     return cases
 
