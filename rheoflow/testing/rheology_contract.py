@@ -84,14 +84,16 @@ class RheologyContract:
             validate({"rheology": {"model": self.name, **self.params, "no_such_parameter": 1.0}})
 
     def test_out_of_bounds_values_rejected(self):
-        cases = [({**self.params, key: value}, key) for key, value in out_of_bounds(self.cls.Params)]
-        cases += [({**self.params, **bad}, key) for bad, key in self.bad_params]
-        for bad, key in cases:
+        """Every declared bound is enforced, in one line naming the key; ``bad_params`` cases (cross-field
+        checks) may name the section instead."""
+        cases = [({**self.params, key: value}, key, (f"rheology.{key}: ",))
+                 for key, value in out_of_bounds(self.cls.Params)]
+        cases += [({**self.params, **bad}, key, (f"rheology.{key}: ", "rheology: ")) for bad, key in self.bad_params]
+        for bad, key, starts in cases:
             with pytest.raises(ConfigError) as err:
                 validate({"rheology": {"model": self.name, **bad}})
             message = str(err.value)
-            assert f"rheology.{key}" in message or message.startswith("rheology"), message
-            assert "\n" not in message, f"one readable line per problem, got {message!r}"
+            assert message.startswith(starts) and "\n" not in message, f"{bad}: {message!r}"
 
     def test_wrong_type_rejected(self):
         for key, info in self.cls.Params.model_fields.items():
