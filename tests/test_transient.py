@@ -158,6 +158,23 @@ def test_simple_shear_start_up_with_gravity_reaches_the_exact_band():
     assert rel_error(r.u, steady.u) < 1e-6
 
 
+@pytest.mark.parametrize("gravity", [False, True])
+def test_stress_controlled_shear_start_up_reaches_the_flow_curve_profile(gravity):
+    """A traction on the top face (``stress`` boundary): the steady state is the exact quadrature profile."""
+    geometry = {"kind": "simple_shear", "gap": 0.01, "pressure": 100.0, "shear_stress": 45.0, "gravity": gravity}
+    r = rheoflow.run({"geometry": geometry, "rheology": {"regularization": {"scale": 1e-8}},
+                      "solver": {"backend": "fipy_transient", "cells": 100, "t_end": 100.0, "steady_rtol": 1e-10}})
+    exact = rheoflow.run({"geometry": geometry, "solver": {"cells": 100}})
+    assert r.attrs["steady_state_reached"] and "shear stress on the top face" in r.attrs["reduction"]
+    # uniform, as equilibrium demands (the top cell's Green-Gauss gradient sees a zero-flux face: skipped)
+    np.testing.assert_allclose(r.fields["shear_stress"][:-1], 45.0, rtol=1e-2)  # cell reconstruction, kink at yield
+    if gravity:  # a shear band under the plate: second-order FV error at 100 cells
+        assert rel_error(r.u, exact.u) < 5e-3
+        assert r.diagnostics["wall_velocity"] == pytest.approx(exact.diagnostics["wall_velocity"], rel=2e-2)
+    else:  # homogeneous: the linear profile at the rate the 0-D reduction gives
+        np.testing.assert_allclose(r.u, exact.diagnostics["shear_rate"] * r.mesh["z"], rtol=1e-6)
+
+
 # -- 2-D: the ill-posed region of mu(I) ---------------------------------------------------------------
 
 def channel(model):
@@ -210,7 +227,7 @@ def test_time_series_round_trip_through_hdf5(tmp_path):
     (["solver.t_end=-1"], "solver.t_end"),
     (["solver.t_end=2", "solver.output_times=[0.5, 3]"], "outside [0, t_end = 2]"),
     (["solver.output_times=[-0.1]"], "outside"),
-    (["geometry.kind=simple_shear", "geometry.shear_stress=50"], "stress-controlled"),
+    (["geometry.kind=simple_shear"], "got neither"),
 ])
 def test_bad_transient_input_exits_2_with_one_line(cli, sets, needle, tmp_path):
     argv = ["run", "--set", "solver.backend=fipy_transient", "-o", tmp_path / "x.h5"]

@@ -80,18 +80,16 @@ class SimpleShear(Geometry):
     # -- the mesh problem (rate-controlled; also what a transient solver marches) ------------------
 
     def problem(self, rheology, cells):
-        if not self.rate_controlled:
-            raise ConfigError("geometry.shear_stress: a stress-controlled simple shear has no mesh problem "
-                              "(its steady profile is exact by quadrature); use wall_velocity for "
-                              "a transient or mesh run")
         if len(cells) != 1:
             raise ConfigError(f"solver.cells: simple_shear is 1-D across the gap and takes one cell count, "
                               f"got {list(cells)}")
         p = self.params
-        reduction = ("1-D u(z) across the gap, P = P_top + rho g (H - z), moving top wall" if p.gravity
-                     else "1-D u(z) across the gap, uniform pressure, moving top wall")
+        top = (Boundary.wall(p.wall_velocity) if self.rate_controlled
+               else Boundary("stress", float(p.shear_stress)))  # a traction tau on the top face
+        reduction = ("1-D u(z) across the gap, " + ("P = P_top + rho g (H - z)" if p.gravity else "uniform pressure")
+                     + (", moving top wall" if self.rate_controlled else ", shear stress on the top face"))
         return Problem(axes=(Axis.uniform("z", p.gap, cells[0]),),
-                       boundaries={"z_min": Boundary.wall(0.0), "z_max": Boundary.wall(p.wall_velocity)},
+                       boundaries={"z_min": Boundary.wall(0.0), "z_max": top},
                        pressure=lambda x: self.pressure_at(x["z"]), body_force=0.0, rheology=rheology,
                        material=self.material, exact=lambda x: self.exact_profile(rheology, x["z"]),
                        notes={"reduction": reduction})
@@ -195,13 +193,16 @@ class SimpleShear(Geometry):
         return float(total[-1]) if np.isfinite(total[-1]) else math.inf
 
     def exact_profile(self, rheology, z):
-        """Exact steady u(z) [m/s] of the rate-controlled scene (the linear profile without gravity)."""
+        """Exact steady u(z) [m/s]: the flow-curve profile at the uniform stress (imposed, or the one
+        that carries V); None where the law has no inverse flow curve or no rate carries the stress."""
         p, law = self.params, unregularised(rheology)
         z = np.asarray(z, float)
-        if not p.gravity:
+        if self.rate_controlled and not p.gravity:
             return p.wall_velocity * z / p.gap
         try:
-            tau = self.wall_stress(rheology)
+            tau = self.wall_stress(rheology) if self.rate_controlled else float(p.shear_stress)
+            if np.isinf(self._flux(law, tau)):
+                return None
         except NotImplementedError:
             return None
         zy = self._yield_height(law, tau)
@@ -234,14 +235,18 @@ class SimpleShear(Geometry):
     def diagnostics(self, problem, result):
         d, profiles = self._state(problem.rheology, result)
         u, z = result.u, result.mesh["z"]
-        d["wall_velocity"] = self.params.wall_velocity
+        if self.rate_controlled:
+            d["wall_velocity"] = self.params.wall_velocity
+        else:  # the top cell's value extrapolated to the plate with the rate the flow curve gives there
+            rate = unregularised(problem.rheology).shear_rate(self.params.shear_stress, self.pressure_at(self.params.gap))
+            d["wall_velocity"] = float(u[-1] + 0.5 * problem.axes[0].widths[-1] * rate)
         exact = problem.exact(problem.cell_coords()) if problem.exact else None
         if exact is not None and np.all(np.isfinite(exact)):
             norm = np.linalg.norm(exact)
             d["l2_error"] = float(np.linalg.norm(u - exact) / norm) if norm > 0 else float(np.linalg.norm(u))
             profiles["u_exact"] = exact
             result.units["u_exact"] = "m/s"
-            if self.params.gravity:
+            if self.params.gravity and self.rate_controlled:
                 d["wall_stress_exact"] = self.wall_stress(problem.rheology)
         return d, profiles
 

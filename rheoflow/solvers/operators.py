@@ -4,7 +4,8 @@ Cell-centred finite volumes on an orthogonal FiPy mesh (uniform or graded). With
 ``n`` (pointing out of the face's first cell), area ``A`` and the face gradient ``g_f``:
 
 - normal part ``n.g = (u_1 - u_0)/d_01`` (two-point, the same flux FiPy's DiffusionTerm uses), or
-  ``(u_wall - u_0)/d_0f`` on a Dirichlet face, or 0 on a zero-flux face;
+  ``(u_wall - u_0)/d_0f`` on a Dirichlet face, or 0 on a zero-flux face (a ``stress`` face, kind of
+  ``Boundary("stress", tau)``, is zero-flux plus its known traction flux ``A tau`` in the force);
 - tangential part: the distance-weighted average of the two cells' Green-Gauss gradients, projected on
   the face (zero on a wall, whose value is constant along it);
 - residual ``R_c = sum_f s_cf A_f eta(|g_f|, P_f) (n.g_f) + f V_c``, ``s_cf = +1`` on the first cell.
@@ -76,11 +77,14 @@ class Discretization:
 
         dirichlet = np.zeros(nf, bool)
         value = np.zeros(nf)
+        traction = np.zeros(nf)
         for side, mask in _side_masks(mesh, names).items():
             bc = problem.boundaries[side]
             if bc.kind == "dirichlet":
                 dirichlet |= mask
                 value[mask] = bc.value
+            elif bc.kind == "stress":  # a prescribed traction eta du/dn = value [Pa]: a known boundary flux
+                traction[mask] = bc.value
             elif bc.kind != "neumann":
                 raise ValueError(f"boundary {side}: unknown kind {bc.kind!r}")
 
@@ -144,7 +148,8 @@ class Discretization:
         return cls(problem, mesh, G, g_wall, D, n, area, vol,
                    np.asarray(problem.pressure(coords_f), float) * np.ones(nf),
                    np.asarray(problem.pressure(coords_c), float) * np.ones(nc),
-                   problem.body_force * vol, Gc, gc_wall, dirichlet, value, Fv, fv_wall, Gn, gn_wall)
+                   problem.body_force * vol + D @ (area * traction),
+                   Gc, gc_wall, dirichlet, value, Fv, fv_wall, Gn, gn_wall)
 
     @property
     def dim(self) -> int:
