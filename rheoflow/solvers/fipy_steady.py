@@ -65,7 +65,7 @@ class FipySteady(Solver):
     Params = FipyParams
 
     def solve(self, problem: Problem, initial: np.ndarray | None = None) -> Result:
-        from .newton import LINEAR_SOLVER as NEWTON_LU, newton
+        from .newton import LINEAR_SOLVER as NEWTON_LU, PrimalDual, newton
         from .operators import Discretization
         from .picard import LINEAR_SOLVER as PICARD_LU, picard
 
@@ -81,8 +81,14 @@ class FipySteady(Solver):
             scales = continuation_schedule(reg.eps / rate, p.continuation)
             levels = [law.with_eps(s * rate) for s in scales]
         u0 = np.zeros(len(disc.volumes)) if initial is None else _to_fipy_order(np.asarray(initial, float))
+        linearization = None
         if p.strategy == "newton":
-            u, rec = newton(disc, levels, u0, p.rtol, p.level_rtol, p.max_iterations or 200, p.line_search)
+            # 2-D yield-stress flows (the heap) need the primal-dual Jacobian to converge in a few
+            # dozen steps; 1-D problems keep the primal one
+            if problem.dimension == 2 and PrimalDual.applies(problem):
+                linearization = PrimalDual(disc)
+            u, rec = newton(disc, levels, u0, p.rtol, p.level_rtol, p.max_iterations or 200, p.line_search,
+                            linearization)
             linear_solver = NEWTON_LU
         else:
             u, rec = picard(disc, levels, u0, p.rtol, p.level_rtol, p.max_iterations or 20000)
@@ -97,6 +103,7 @@ class FipySteady(Solver):
             attrs={"solver": self.name, "strategy": p.strategy, "rtol": p.rtol, "level_rtol": p.level_rtol,
                    "convergence_criterion": "relative residual |R|_2 / |R(u=0)|_2",
                    "linear_solver": linear_solver, "linear_solves": rec.linear_solves,
+                   "newton_linearization": linearization.name if linearization else "primal (exact Jacobian)",
                    "regularization": reg.describe(), "regularization_kind": reg.kind,
                    "regularization_eps_per_s": reg.eps,
                    "continuation_scales": np.asarray(scales, float), "message": rec.message or "converged"},

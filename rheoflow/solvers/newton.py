@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 PERMC_SPEC = "MMD_AT_PLUS_A"
@@ -42,13 +43,17 @@ def solve_lu(J, rhs):
     return spla.splu(J, permc_spec=PERMC_SPEC).solve(rhs)
 
 
-def newton(disc, levels, u, rtol, level_rtol, max_iterations, line_search=True) -> tuple[np.ndarray, Record]:
-    """Solve on each rheology of ``levels`` in turn (the last is the target)."""
+def newton(disc, levels, u, rtol, level_rtol, max_iterations, line_search=True,
+           linearization=None) -> tuple[np.ndarray, Record]:
+    """Solve on each rheology of ``levels`` in turn (the last is the target). ``linearization``
+    (default: the exact primal Jacobian of ``disc``) supplies ``residual_and_jacobian(u, law)`` and
+    is told of every accepted step through ``accept(du, alpha)``, e.g. :class:`PrimalDual`."""
     rec = Record()
     ref = reference_norm(disc, levels[0])
+    linearize = linearization.residual_and_jacobian if linearization else disc.residual_and_jacobian
     for k, law in enumerate(levels):
         tol = rtol if k == len(levels) - 1 else max(rtol, level_rtol)
-        R, J = disc.residual_and_jacobian(u, law)
+        R, J = linearize(u, law)
         r = np.linalg.norm(R) / ref
         while r > tol:
             if rec.iterations >= max_iterations:
@@ -64,9 +69,102 @@ def newton(disc, levels, u, rtol, level_rtol, max_iterations, line_search=True) 
                     break
                 alpha *= 0.5
             u = trial
-            R, J = disc.residual_and_jacobian(u, law)
+            if linearization:
+                linearization.accept(du, alpha)
+            R, J = linearize(u, law)
             r = np.linalg.norm(R) / ref
             rec.iterations += 1
             rec.history.append(r)
     rec.converged = True
     return u, rec
+
+
+# -- the primal-dual linearisation of a yield-stress law ---------------------------------------------
+
+class FluxJacobian:
+    """``J = sum_k D diag(c_k) G_k`` for face coefficients ``c`` (dim, n_faces), ``c_k`` the
+    derivative of the face flux by the k-th component of the face gradient.
+
+    The sparsity pattern is fixed by the mesh, so it is built once; each assembly is then two sparse
+    mat-vecs into the CSC data array instead of a chain of sparse products."""
+
+    def __init__(self, disc):
+        nf, nc = disc.n_faces, len(disc.volumes)
+        Dc = disc.D.tocoo()
+        triples = []
+        for k in range(disc.dim):
+            Gk = disc.G[k * nf:(k + 1) * nf].tocsr()
+            counts = np.diff(Gk.indptr)[Dc.col]
+            which = np.repeat(np.arange(Dc.nnz), counts)
+            first = np.cumsum(counts) - counts
+            at = Gk.indptr[Dc.col][which] + np.arange(len(which)) - first[which]
+            triples.append((Dc.row[which], Gk.indices[at], Dc.col[which], Dc.data[which] * Gk.data[at]))
+        keys = np.concatenate([j * nc + i for i, j, _, _ in triples])  # column-major: CSC order
+        pattern = np.unique(keys)
+        self.indices = (pattern % nc).astype(np.int32)
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(pattern // nc, minlength=nc))]).astype(np.int32)
+        self.shape = (nc, nc)
+        self.maps = [sp.csr_matrix((v, (np.searchsorted(pattern, j * nc + i), f)), shape=(len(pattern), nf))
+                     for i, j, f, v in triples]
+
+    def assemble(self, c) -> sp.csc_matrix:
+        data = sum(m @ ck for m, ck in zip(self.maps, c))
+        return sp.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
+
+
+class PrimalDual:
+    """Newton linearisation with the yield stress as a dual face variable.
+
+    For a law ``eta = tau_y(P) r(|g|) + eta_rate(|g|, P)`` (a :class:`YieldStressLaw`), the yield part
+    of the face flux ``w = tau_y r(|g|) g`` is carried as its own unknown and linearised in the
+    multiplied form ``w / r(|g|) - tau_y g = 0`` (Chan, Golub & Mulet, SIAM J. Sci. Comput. 20, 1964
+    (1999), for the same singularity in total-variation problems). Eliminating ``dw`` face by face
+    leaves the primal residual and a Jacobian of the same 9-point pattern whose yield block is
+
+        tau_y r I + (r'/r) w g^T/|g|    instead of    tau_y (r I + r' g g^T/|g|),
+
+    identical once ``w`` is consistent, i.e. at the solution. Where ``|g| >> eps`` but the material
+    has not yielded (a static zone just after a drop in ``eps``), the primal block has almost no
+    stiffness along ``g`` and Newton crawls; the dual one keeps ``(tau_y - |w|)/|g|``. After each step
+    ``w`` moves by the same fraction ``alpha`` and is projected back onto ``|w| <= tau_y``.
+    """
+
+    name = "primal-dual (yield stress as a dual face variable, Chan-Golub-Mulet)"
+
+    def __init__(self, disc):
+        self.disc = disc
+        self.flux_jacobian = FluxJacobian(disc)
+        self.w = None
+
+    @staticmethod
+    def applies(problem) -> bool:
+        from ..rheology.base import YieldStressLaw
+
+        law = problem.rheology
+        return isinstance(law, YieldStressLaw) and law.regularization.kind != "none"
+
+    def residual_and_jacobian(self, u, law):
+        d = self.disc
+        g = d.face_gradient(u)
+        mag = np.linalg.norm(g, axis=0)
+        tau_y = law.yield_stress(d.face_pressure)
+        r = law.regularization.factor(mag)
+        dr = law.regularization.factor_derivative(mag)
+        eta_rate = law.rate_viscosity(mag, d.face_pressure)
+        deta_rate = law.rate_viscosity_derivative(mag, d.face_pressure)
+        if self.w is None:
+            self.w = tau_y * r * g
+        unit = g / np.maximum(mag, 1e-300)
+        gn = np.einsum("kf,kf->f", d.normals, g)
+        wn = np.einsum("kf,kf->f", d.normals, self.w)
+        c = d.areas * ((tau_y * r + eta_rate) * d.normals + (deta_rate * gn + dr / r * wn) * unit)
+        self._state = (g, unit, tau_y, r, dr)
+        R = d.D @ (d.areas * (tau_y * r + eta_rate) * gn) + d.force
+        return R, self.flux_jacobian.assemble(c)
+
+    def accept(self, du, alpha):
+        g, unit, tau_y, r, dr = self._state
+        dg = (self.disc.G @ du).reshape(g.shape)
+        target = tau_y * r * (g + dg) + dr / r * self.w * np.einsum("kf,kf->f", unit, dg)
+        w = self.w + alpha * (target - self.w)
+        self.w = w * np.minimum(1.0, tau_y / np.maximum(np.linalg.norm(w, axis=0), 1e-300))

@@ -1,0 +1,147 @@
+"""Steady uniform flow on a heap between two rough sidewalls: the scene of Jop, Forterre & Pouliquen,
+Nature 441, 727 (2006), Figs. 2-5.
+
+A channel of width ``W`` holds a static heap whose free surface is inclined at ``theta``; a layer
+flows on top of it, sheared both across the channel (by the rough sidewalls) and through the depth.
+The flow ``u(y, z)`` along the slope is invariant down-slope, so the strain rates are ``du/dy`` and
+``du/dz`` only, the normal deviatoric stresses vanish and the pressure is hydrostatic (physics.md 5b):
+
+    div( eta(|grad u|, P) grad u ) + rho g sin(theta) = 0,    P = rho g cos(theta) (H - z),
+
+on ``0 < y < W`` (or the half channel ``0 < y < W/2`` with a symmetry plane at ``y = W/2``),
+``0 < z < H``, with no slip on both sidewalls and on the base ``z = 0`` and a stress-free surface at
+``z = H``. The depth ``H`` of the domain is not physical: the base must lie under a static zone, so
+by default it is chosen automatically and checked (:mod:`rheoflow.geometry.heap_search`).
+
+For mu(I) the equations lose the width under ``y~ = y/W``, ``z~ = z/W``,
+``V~ = V d/(g^0.5 W^1.5)``, ``Q~ = Q d/(g^0.5 W^2.5)`` (paper, Fig. 5): the solution depends on
+``theta`` only. The paper's simulations impose ``theta``; its experiments impose the flow rate per unit
+width ``Q`` and measure ``theta``, which is the inverse mode here (``flow_rate`` or ``Q_star``).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ..errors import ConfigError, NoSteadyFlowError
+from ..schema import G, StrictModel
+from .base import Axis, Boundary, Geometry, Problem
+
+PAPER_D = 0.53e-3
+"""Grain diameter of the paper's glass beads [m] (the default width is 142 of them)."""
+
+
+class HeapParams(StrictModel):
+    width: float = Field(142 * PAPER_D, gt=0, description="channel width W between the sidewalls [m]")
+    theta_deg: float | None = Field(None, gt=0, lt=90,
+                                    description="free-surface slope [deg]; default 22.6 unless a flow rate is given")
+    flow_rate: float | None = Field(None, gt=0, description="imposed flow rate per unit width Q [m^2/s]: "
+                                                            "inverse mode, the slope is found")
+    Q_star: float | None = Field(None, gt=0, description="imposed Q* = Q/(d^1.5 g^0.5) [-]: inverse mode")
+    depth: float | None = Field(None, gt=0, description="domain depth H [m]; automatic (a static zone "
+                                                        "above the base, checked) if omitted")
+    symmetry: bool = Field(True, description="solve the half channel with a symmetry plane at y = W/2 "
+                                             "(diagnostics always describe the full channel)")
+    surface_grading: float = Field(1.0, ge=1, le=20, description="height of the bottom cell over that of "
+                                                                 "the top cell (geometric grading in z) [-]")
+    flow_rate_rtol: float = Field(1e-6, gt=0, lt=0.1, description="inverse mode: relative tolerance on Q")
+
+    @model_validator(mode="after")
+    def _one_control(self):
+        given = [k for k in ("theta_deg", "flow_rate", "Q_star") if getattr(self, k) is not None]
+        if len(given) > 1:
+            raise ValueError(f"give one of theta_deg, flow_rate, Q_star, not {' and '.join(given)} "
+                             "(the slope is either imposed or found from the flow rate)")
+        if not given:
+            object.__setattr__(self, "theta_deg", 22.6)
+        return self
+
+    @property
+    def inverse(self) -> bool:
+        return self.theta_deg is None
+
+
+class Heap(Geometry):
+    """Heap flow between rough sidewalls (2-D cross-section u(y, z), Jop et al. 2006)."""
+
+    Params = HeapParams
+    default_cells = (72, 80)
+    """[n_y over the full width, n_z]: the half-channel equivalent of the paper's 71 x 80 grid."""
+
+    # -- the reduced problem ---------------------------------------------------------------------
+
+    def problem(self, rheology, cells):
+        from .heap_search import initial_depth
+
+        theta = self.params.theta_deg if not self.params.inverse else 22.6
+        depth = self.params.depth or initial_depth(self.params.width)
+        return self.problem_at(rheology, cells, theta, depth)
+
+    def problem_at(self, rheology, cells, theta_deg: float, depth: float) -> Problem:
+        """The reduced problem at slope ``theta_deg`` on a domain of depth ``depth`` [m]."""
+        n_y, n_z = self.check_cells(cells)
+        limit = rheology.friction_limit()
+        theta = math.radians(theta_deg)
+        if math.tan(theta) >= limit:
+            raise NoSteadyFlowError(
+                f"no steady uniform flow at geometry.theta_deg={theta_deg:g}: the slope must be below the "
+                f"critical angle arctan({limit:.5g}) = {math.degrees(math.atan(limit)):.4f} deg of "
+                f"{rheology.name}; above it the flowing layer accelerates without bound")
+        p, rho = self.params, self.material.rho
+        half = p.symmetry
+        y_axis = Axis.uniform("y", p.width / 2 if half else p.width, n_y // 2 if half else n_y)
+        z_axis = Axis("z", graded_faces(depth, n_z, p.surface_grading))
+        weight_normal = rho * G * math.cos(theta)
+
+        def pressure(x):
+            return weight_normal * (depth - x["z"])
+
+        return Problem(
+            axes=(y_axis, z_axis),
+            boundaries={"y_min": Boundary.wall(), "y_max": Boundary.free() if half else Boundary.wall(),
+                        "z_min": Boundary.wall(), "z_max": Boundary.free()},
+            pressure=pressure, body_force=rho * G * math.sin(theta), rheology=rheology,
+            material=self.material,
+            notes={"reduction": "2-D u(y, z), hydrostatic pressure, no pressure solve",
+                   "solved_domain": ("half channel 0 < y < W/2, symmetry plane at y = W/2 (fields mirrored)"
+                                     if half else "full channel 0 < y < W"),
+                   "theta_deg": theta_deg, "domain_depth": depth})
+
+    def check_cells(self, cells) -> tuple[int, int]:
+        if len(cells) != 2:
+            raise ConfigError(f"solver.cells: heap is 2-D and takes [n_y, n_z], got {list(cells)}")
+        n_y, n_z = cells
+        if min(n_y, n_z) < 4:
+            raise ConfigError(f"solver.cells: {list(cells)}: the heap needs at least 4 cells in each direction")
+        if self.params.symmetry and n_y % 2:
+            raise ConfigError(f"solver.cells: n_y = {n_y} counts cells over the full width and must be even "
+                              "on a half-channel run (or set geometry.symmetry: false)")
+        return n_y, n_z
+
+    # -- solving ---------------------------------------------------------------------------------
+
+    def solve(self, solver, rheology, cells):
+        from .heap_search import solve_forward, solve_inverse
+
+        self.check_cells(cells)
+        if self.params.inverse:
+            return solve_inverse(self, solver, rheology, cells)
+        return solve_forward(self, solver, rheology, cells, self.params.theta_deg)
+
+    # -- diagnostics -----------------------------------------------------------------------------
+
+    def diagnostics(self, problem, result):
+        from .heap_diagnostics import heap_diagnostics
+
+        return heap_diagnostics(self, problem, result)
+
+
+def graded_faces(depth: float, cells: int, grading: float) -> np.ndarray:
+    """Faces from 0 to ``depth`` whose heights shrink geometrically upward, bottom/top = ``grading``."""
+    if grading == 1.0:
+        return np.linspace(0.0, depth, cells + 1)
+    heights = grading ** (-np.arange(cells) / (cells - 1))
+    faces = np.concatenate([[0.0], np.cumsum(heights)])
+    return depth * faces / faces[-1]

@@ -1,0 +1,111 @@
+"""What the heap's answer means: the paper's observables, always for the full channel.
+
+- ``surface_velocity_profile`` V_surf(y): the free-surface value, extrapolated from the two top cells
+  with the stress-free condition du/dz = 0 (``u = a + b (H - z)^2``, second order);
+- ``flowing_thickness_profile`` h(y): depth of the yield surface below the free surface, where the
+  shear stress falls to the yield stress, ``|tau| = tau_y(P)`` (stress criterion, linearly
+  interpolated between cell centres; never a strain-rate threshold);
+- ``flow_rate`` Q = (1/W) int int u dy dz, per unit width [m^2/s], ``Q_star = Q/(d^1.5 g^0.5)``;
+- the width-free scalings of Jop, Forterre & Pouliquen (2006, Fig. 5):
+  ``V_tilde = V_max d/(g^0.5 W^1.5)``, ``Q_tilde = Q d/(g^0.5 W^2.5)``, ``h_over_W = h_max/W``;
+- ``creep_flow_rate_estimate = eps (H - h_max)^2 / 2``: the flow the regularisation adds in the static
+  zone, which creeps at a strain rate of about eps (physics.md 5b).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..schema import G
+
+
+def mirror(values, axis=0):
+    return np.concatenate([values, np.flip(values, axis=axis)], axis=axis)
+
+
+def full_channel(heap, problem, result) -> None:
+    """Replace a half-channel solution by the full channel it stands for (mirror about y = W/2)."""
+    if not heap.params.symmetry:
+        return
+    y = result.mesh["y"]
+    result.mesh["y"] = np.concatenate([y, heap.params.width - y[::-1]])
+    result.fields = {name: mirror(values) for name, values in result.fields.items()}
+
+
+def column_widths(heap, problem):
+    dy = problem.axes[0].widths
+    return mirror(dy) if heap.params.symmetry else dy
+
+
+def flow_rate(heap, problem, u) -> float:
+    """Q per unit width of the full channel [m^2/s] from the solved cells (half or full)."""
+    dy, dz = problem.axes[0].widths, problem.axes[1].widths
+    total = float(np.sum(u * np.outer(dy, dz)))
+    return total * (2.0 if heap.params.symmetry else 1.0) / heap.params.width
+
+
+def surface_velocity(u, z_axis):
+    depth = z_axis.faces[-1]
+    d1, d2 = depth - z_axis.centres[-1], depth - z_axis.centres[-2]
+    b = (u[:, -1] - u[:, -2]) / (d1**2 - d2**2)
+    return u[:, -1] - b * d1**2
+
+
+def flowing_thickness(excess, z_axis):
+    """Per column, the depth of the first zero of ``excess = |tau| - tau_y`` going down from the surface."""
+    z, depth = z_axis.centres, z_axis.faces[-1]
+    h = np.zeros(excess.shape[0])
+    for j, column in enumerate(excess):
+        if column[-1] <= 0:
+            continue
+        static = np.flatnonzero(column <= 0)
+        if not len(static):
+            h[j] = depth
+            continue
+        k = static[-1]  # the highest static cell; k + 1 yields
+        s0, s1 = column[k], column[k + 1]
+        z_b = z[k] + (z[k + 1] - z[k]) * (-s0) / (s1 - s0)
+        h[j] = depth - z_b
+    return h
+
+
+def heap_diagnostics(heap, problem, result):
+    from .heap_search import STATIC_MARGIN
+
+    p, m = heap.params, heap.material
+    W = p.width
+    z_axis = problem.axes[1]
+    H = float(z_axis.faces[-1])
+    f = result.fields
+    u = f["u"]
+    excess = f["shear_stress"] - problem.rheology.yield_stress(f["pressure"])
+    dy = column_widths(heap, problem)
+    q = float(np.sum(u * np.outer(dy, z_axis.widths))) / W
+    v_surf = surface_velocity(u, z_axis)
+    h = flowing_thickness(excess, z_axis)
+    v_max, h_max = float(v_surf.max()), float(h.max())
+    eps = problem.rheology.regularization.eps
+    creep = eps * (H - h_max) ** 2 / 2
+    yielded_rows = np.flatnonzero(f["yielded"].any(axis=0))
+    theta = problem.notes["theta_deg"]
+    d = {
+        "theta_deg": theta, "tan_theta": math.tan(math.radians(theta)), "width": W, "width_over_d": W / m.d,
+        "domain_depth": H, "surface_velocity_max": v_max, "flow_rate": q,
+        "Q_star": q / (m.d**1.5 * G**0.5), "Q_tilde": q * m.d / (G**0.5 * W**2.5),
+        "V_tilde": v_max * m.d / (G**0.5 * W**1.5), "flowing_thickness_max": h_max, "h_over_W": h_max / W,
+        "creep_flow_rate_estimate": creep, "creep_relative": creep / q if q > 0 else math.inf,
+        "static": bool(not f["yielded"].any()),
+        "base_limited": bool(len(yielded_rows) and z_axis.centres[yielded_rows[0]] < STATIC_MARGIN * H),
+    }
+    notes = []
+    if d["static"]:
+        notes.append("static heap: no cell exceeds the yield stress (velocities are regularisation creep)")
+    if d["base_limited"]:
+        notes.append(f"base-limited: the flow yields within the bottom {STATIC_MARGIN:.0%} of the domain")
+    if notes:
+        d["notes"] = "; ".join(notes)
+    y = result.mesh["y"]
+    profiles = {"y": y, "surface_velocity_profile": v_surf, "flowing_thickness_profile": h}
+    result.units.update({"y": "m", "surface_velocity_profile": "m/s", "flowing_thickness_profile": "m"})
+    return d, profiles
