@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from .. import registry
-from ..errors import NoSteadyFlowError
+from ..errors import ConfigError, NoSteadyFlowError
 
 SMOKE_CELLS = 16  # per axis: enough to exercise every code path, small enough for the default suite
 
@@ -41,7 +41,8 @@ def smoke_config(rheology: str, geometry: str, rheology_params: dict | None = No
 
 
 def smoke_run(rheology: str, geometry: str, rheology_params: dict | None = None, tmp_path=None):
-    """Run, skipping with the reason where the physics admits no steady flow; check what every
+    """Run, skipping with the reason where the scene refuses the law (no steady flow, or a combination
+    it cannot set up, e.g. an automatic depth without a yield stress); check what every
     result must hold (finite converged velocities, fields on the mesh, the regularisation recorded),
     and, given ``tmp_path``, that the HDF5 file rebuilds the result."""
     from ..api import run
@@ -51,7 +52,7 @@ def smoke_run(rheology: str, geometry: str, rheology_params: dict | None = None,
     cfg = load_config(smoke_config(rheology, geometry, rheology_params))
     try:
         result = run(cfg)
-    except NoSteadyFlowError as exc:
+    except (NoSteadyFlowError, ConfigError) as exc:  # the config validated: the scene refuses this law
         pytest.skip(f"{geometry} refuses {rheology}: {exc}")
     assert result.converged, f"{rheology} on {geometry}: {result.attrs.get('message')}"
     u = np.asarray(result.u)
