@@ -70,6 +70,14 @@ def flowing_thickness(excess, z_axis):
     return h
 
 
+def interior_yielded(yielded):
+    """``yielded`` without the two top corner cells, where a sidewall meets the stress-free surface:
+    there P -> 0 and any wall stress exceeds the yield stress, also on a heap that does not flow."""
+    out = np.array(yielded, dtype=bool)
+    out[[0, -1], -1] = False
+    return out
+
+
 def heap_diagnostics(heap, problem, result):
     from .heap_search import STATIC_MARGIN
 
@@ -95,12 +103,13 @@ def heap_diagnostics(heap, problem, result):
         "Q_star": q / (m.d**1.5 * G**0.5), "Q_tilde": q * m.d / (G**0.5 * W**2.5),
         "V_tilde": v_max * m.d / (G**0.5 * W**1.5), "flowing_thickness_max": h_max, "h_over_W": h_max / W,
         "creep_flow_rate_estimate": creep, "creep_relative": creep / q if q > 0 else math.inf,
-        "static": bool(not f["yielded"].any()),
+        "static": bool(not interior_yielded(f["yielded"]).any()),
         "base_limited": bool(len(yielded_rows) and z_axis.centres[yielded_rows[0]] < STATIC_MARGIN * H),
     }
     notes = []
     if d["static"]:
-        notes.append("static heap: no cell exceeds the yield stress (velocities are regularisation creep)")
+        notes.append("static heap: no cell exceeds the yield stress but the two surface corner cells "
+                     "(velocities are regularisation creep)")
     if d["base_limited"]:
         notes.append(f"base-limited: the flow yields within the bottom {STATIC_MARGIN:.0%} of the domain")
     if notes:

@@ -126,10 +126,12 @@ class PrimalDual:
     identical once ``w`` is consistent, i.e. at the solution. Where ``|g| >> eps`` but the material
     has not yielded (a static zone just after a drop in ``eps``), the primal block has almost no
     stiffness along ``g`` and Newton crawls; the dual one keeps ``(tau_y - |w|)/|g|``. After each step
-    ``w`` moves by the same fraction ``alpha`` and is projected back onto ``|w| <= tau_y``.
+    ``w`` moves by the same fraction ``alpha`` and is projected back onto ``|w| <= tau_y``; when the
+    line search had to cut the step below ``RESTART_BELOW``, ``w`` restarts from its consistent value.
     """
 
     name = "primal-dual (yield stress as a dual face variable, Chan-Golub-Mulet)"
+    RESTART_BELOW = 1.0 / 64
 
     def __init__(self, disc):
         self.disc = disc
@@ -163,6 +165,11 @@ class PrimalDual:
         return R, self.flux_jacobian.assemble(c)
 
     def accept(self, du, alpha):
+        if alpha < self.RESTART_BELOW:
+            # the line search found no descent along the primal-dual direction: start the dual
+            # variable again from its consistent value, i.e. take the next step with the primal Jacobian
+            self.w = None
+            return
         g, unit, tau_y, r, dr = self._state
         dg = (self.disc.G @ du).reshape(g.shape)
         target = tau_y * r * (g + dg) + dr / r * self.w * np.einsum("kf,kf->f", unit, dg)
