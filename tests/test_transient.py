@@ -13,10 +13,8 @@ import numpy as np
 import pytest
 
 import rheoflow
-from rheoflow.config import load_config
-from rheoflow.geometry.base import Axis, Boundary, Problem
 from rheoflow.schema import G
-from rheoflow.solvers.fipy_transient import FipyTransient, IllPosedWarning
+from rheoflow.solvers.fipy_transient import IllPosedWarning
 
 D, RHO = 0.53e-3, 0.6 * 2500.0
 ETA, H_FILM, THETA = 1.0, 0.01, 25.0
@@ -175,34 +173,34 @@ def test_stress_controlled_shear_start_up_reaches_the_flow_curve_profile(gravity
         np.testing.assert_allclose(r.u, exact.diagnostics["shear_rate"] * r.mesh["z"], rtol=1e-6)
 
 
-# -- 2-D: the ill-posed region of mu(I) ---------------------------------------------------------------
+# -- 2-D: the heap cross-section and the ill-posed region of mu(I) --------------------------------------
 
-def channel(model):
-    cfg = load_config({"rheology": {"model": model}})
-    law, m = cfg.build_rheology(), cfg.material
-    width, depth, theta = 30 * m.d, 20 * m.d, math.radians(23.0)
-    return Problem(axes=(Axis.uniform("y", width / 2, 8), Axis.uniform("z", depth, 10)),
-                   boundaries={"y_min": Boundary.wall(), "y_max": Boundary.free(),
-                               "z_min": Boundary.wall(), "z_max": Boundary.free()},
-                   pressure=lambda x: m.rho * G * math.cos(theta) * (depth - x["z"]),
-                   body_force=m.rho * G * math.sin(theta), rheology=law, material=m)
+HEAP = {"kind": "heap", "width": 30 * D, "theta_deg": 22.6, "depth": 30 * D}  # fixed depth: one scene for both laws
 
 
-def test_2d_mu_i_reports_and_warns_about_the_ill_posed_region():
-    solver = FipyTransient(FipyTransient.Params(t_end=10 * math.sqrt(D / G), output_times=[1e-3]))
+def heap(model, backend, **solver):
+    return rheoflow.run({"rheology": {"model": model}, "geometry": HEAP,
+                         "solver": {"backend": backend, "cells": [12, 24], **solver}})
+
+
+def test_2d_mu_i_heap_start_up_warns_about_the_ill_posed_region_and_reaches_the_steady_heap():
     with pytest.warns(IllPosedWarning, match="ill-posed"):
-        r = solver.solve(channel("mu_i"))
-    assert r.fields["ill_posed"].shape == (8, 10) and r.fields["ill_posed"].any()
-    assert r.snapshots["ill_posed"].shape == (1, 8, 10)
-    assert 0 < r.attrs["ill_posed_fraction_max"] <= 1
+        r = heap("mu_i", "fipy_transient", t_end=100.0, output_times=[0.01])
+    steady = heap("mu_i", "fipy")
+    assert r.attrs["steady_state_reached"] and r.fields["ill_posed"].shape == (12, 24)
+    # snapshots live on the computed domain: the half channel (symmetry plane at W/2)
+    assert r.fields["ill_posed"].any() and r.snapshots["ill_posed"].shape == (1, 6, 24)
+    assert 0 < r.attrs["ill_posed_fraction_max"] <= 1 and "ill-posed" in r.attrs["transient_notes"]
+    assert rel_error(r.u, steady.u) < 1e-5
+    assert r.diagnostics["Q_star"] == pytest.approx(steady.diagnostics["Q_star"], rel=1e-5)
 
 
-def test_2d_barker_gray_runs_the_same_scene_without_warning():
-    solver = FipyTransient(FipyTransient.Params(t_end=10 * math.sqrt(D / G)))
+def test_2d_barker_gray_runs_the_same_heap_without_warning():
     with warnings.catch_warnings():
         warnings.simplefilter("error", IllPosedWarning)
-        r = solver.solve(channel("mu_i_regularized"))
-    assert r.converged and not r.fields["ill_posed"].any() and r.attrs["ill_posed_fraction_max"] == 0
+        r = heap("mu_i_regularized", "fipy_transient", t_end=100.0)
+    assert r.attrs["steady_state_reached"] and not r.fields["ill_posed"].any()
+    assert r.attrs["ill_posed_fraction_max"] == 0 and "transient_notes" not in r.attrs
 
 
 # -- HDF5 and bad input -----------------------------------------------------------------------------
