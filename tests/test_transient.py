@@ -220,17 +220,18 @@ def test_time_series_round_trip_through_hdf5(tmp_path):
     np.testing.assert_allclose(back.time["flow_rate"][-1], np.sum(r.u) * H_FILM / 400, rtol=1e-12)
 
 
-@pytest.mark.parametrize("sets, needle", [
-    (["solver.t_end=0"], "solver.t_end"),
-    (["solver.t_end=-1"], "solver.t_end"),
-    (["solver.t_end=2", "solver.output_times=[0.5, 3]"], "outside [0, t_end = 2]"),
-    (["solver.output_times=[-0.1]"], "outside"),
-    (["geometry.kind=simple_shear"], "got neither"),
+@pytest.mark.parametrize("sets, needle, lines", [
+    (["solver.t_end=0"], "solver.t_end", 1),
+    (["solver.t_end=-1"], "solver.t_end", 1),
+    (["solver.t_end=2", "solver.output_times=[0.5, 3]"], "solver.output_times: [3.0] lie outside [0, t_end = 2]", 1),
+    (["solver.output_times=[-0.1]"], "outside", 1),
+    (["solver.output_times=[-0.1]", "solver.t_end=-3"], "solver.t_end", 2),  # one line per problem
+    (["geometry.kind=simple_shear"], "got neither", 1),
 ])
-def test_bad_transient_input_exits_2_with_one_line(cli, sets, needle, tmp_path):
+def test_bad_transient_input_exits_2_with_one_line_each(cli, sets, needle, lines, tmp_path):
     argv = ["run", "--set", "solver.backend=fipy_transient", "-o", tmp_path / "x.h5"]
     for s in sets:
         argv += ["--set", s]
     code, _, err = cli(*argv)
-    assert code == 2 and needle in err and err.count("\n") == 1, err
+    assert code == 2 and needle in err and err.count("\n") == lines, err
     assert not (tmp_path / "x.h5").exists()

@@ -23,7 +23,7 @@ import warnings
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, ValidationInfo, field_validator
 
 from ..geometry.base import Problem
 from ..result import Result
@@ -61,12 +61,15 @@ class FipyTransientParams(StrictModel):
                 raise ValueError(f"cell counts must be positive, got {n}")
         return v
 
-    @model_validator(mode="after")
-    def _times_inside(self):
-        outside = [t for t in self.output_times if not 0 <= t <= self.t_end]
+    @field_validator("output_times")
+    @classmethod
+    def _times_inside(cls, v, info: ValidationInfo):
+        t_end = info.data.get("t_end", math.inf)  # absent when t_end itself is invalid (reported on its own)
+        outside = [t for t in v if not 0 <= t <= t_end]
         if outside:
-            raise ValueError(f"output_times {outside} lie outside [0, t_end = {self.t_end:g}] s")
-        return self
+            bound = f"t_end = {t_end:g}" if math.isfinite(t_end) else "t_end"
+            raise ValueError(f"{outside} lie outside [0, {bound}] s")
+        return v
 
 
 class FipyTransient(Solver):
