@@ -45,6 +45,11 @@ def _parser() -> argparse.ArgumentParser:
     fc.add_argument("-o", "--output", help="table: .h5/.hdf5 or .csv (without -o or --figure: print it)")
     fc.add_argument("--figure", help="figure file (.png, .pdf, .svg), e.g. mu(I) as in the paper's Fig. 1")
     fc.add_argument("--overwrite", action="store_true", help="replace an existing table")
+    pl = sub.add_parser("plot", help="draw a result: heap cross-section and surface profiles, 1-D profile, "
+                                     "or time series (needs matplotlib)")
+    pl.add_argument("result", help="HDF5 result file")
+    pl.add_argument("-o", "--output", help="image file (.png, .pdf, .svg; default: RESULT with .png)")
+    pl.add_argument("--overwrite", action="store_true", help="replace an existing image")
     from .study.cli import add_parser as add_study  # argparse only: keeps --help instant
     add_study(sub)
     from .bench.cli import add_parser as add_bench
@@ -56,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
         return {"run": _run, "validate": _validate, "list": _list, "study": _study,
-                "flowcurve": _flowcurve, "bench": _bench}[args.command](args)
+                "flowcurve": _flowcurve, "bench": _bench, "plot": _plot}[args.command](args)
     except KeyboardInterrupt:
         print("rheoflow: interrupted", file=sys.stderr)
         return 130
@@ -96,6 +101,13 @@ def _validate(args) -> int:
     from .config import load_config
 
     print(load_config(args.config, args.overrides).to_yaml(), end="")
+    return 0
+
+
+def _plot(args) -> int:
+    from .plot import plot_result
+
+    print(f"wrote      {plot_result(args.result, args.output, args.overwrite)}")
     return 0
 
 

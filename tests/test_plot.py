@@ -1,0 +1,56 @@
+"""``rheoflow plot``: the figure is chosen from what the result holds; errors are one line, exit 2."""
+import pytest
+
+import rheoflow
+from rheoflow.plot import FIGURES, draw_cross_section, draw_profile, is_cross_section, is_profile
+
+pytest.importorskip("matplotlib")
+
+
+@pytest.fixture(scope="module")
+def heap_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("plot") / "heap.h5"
+    rheoflow.run({"geometry": {"kind": "heap", "theta_deg": 24.0}, "solver": {"cells": [16, 20]}}, output=path)
+    return path
+
+
+@pytest.fixture(scope="module")
+def plane_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("plot") / "plane.h5"
+    rheoflow.run({"solver": {"cells": 20}}, output=path)
+    return path
+
+
+def test_dispatch_follows_the_contents(heap_file, plane_file):
+    heap, plane = rheoflow.load(heap_file), rheoflow.load(plane_file)
+    chosen = [next(draw for accepts, draw in FIGURES if accepts(r)) for r in (heap, plane)]
+    assert chosen == [draw_cross_section, draw_profile]
+    assert is_cross_section(heap) and not is_cross_section(plane) and is_profile(plane) and not is_profile(heap)
+
+
+def test_heap_figure_written_by_the_cli(cli, heap_file, tmp_path):
+    out = tmp_path / "heap.png"
+    code, stdout, _ = cli("plot", heap_file, "-o", out)
+    assert code == 0 and str(out) in stdout
+    assert out.stat().st_size > 30_000  # three panels, not an empty canvas
+
+
+def test_default_output_beside_the_result_and_no_silent_overwrite(cli, plane_file):
+    png = plane_file.with_suffix(".png")
+    assert cli("plot", plane_file)[0] == 0 and png.stat().st_size > 10_000
+    code, _, err = cli("plot", plane_file)
+    assert code == 2 and "exists" in err and err.count("\n") == 1
+    assert cli("plot", plane_file, "--overwrite")[0] == 0
+
+
+def test_missing_result_is_bad_input(cli, tmp_path):
+    code, _, err = cli("plot", tmp_path / "none.h5")
+    assert code == 2 and "not found" in err and not (tmp_path / "none.png").exists()
+
+
+def test_transient_result_goes_to_the_time_series_figure(tmp_path):
+    from rheoflow.plot import draw_transient
+
+    r = rheoflow.run({"rheology": {"model": "newtonian"}, "solver": {"backend": "fipy_transient", "cells": 20,
+                      "t_end": 0.02, "output_times": [0.02]}})
+    assert next(draw for accepts, draw in FIGURES if accepts(r)) is draw_transient
