@@ -10,17 +10,21 @@
 # - drucker_prager: the same static friction mu_s, no cohesion, and the constant viscosity eta_N equal
 #   to the low-rate limit of mu(I)'s rate part at P_ref, (mu_2 - mu_s) d sqrt(rho_s P_ref) / I0 = 0.20 Pa s.
 # - bingham: the yield stress mu_s P_ref = 26 Pa (pressure-independent) and the same 0.20 Pa s.
-# The slope is 23 deg, between arctan(mu_s) and arctan(mu_2). Bingham's yield stress does not grow
-# with depth, so on the heap the whole depth yields and no static heap exists: expect that case to
-# fail (recorded in summary.csv), which is the point: the heap needs a pressure-dependent yield.
+# The slope is 23 deg, between arctan(mu_s) and arctan(mu_2); the heap is the paper's W = 142 d.
+# The heap's depth is fixed (not searched) so that every law is solved on the same domain: laws
+# without a pressure-dependent yield stress show it. mu_i_regularized has no yield stress, so its
+# static zone creeps (creep, not a static heap); Bingham's yield stress does not grow with depth, so
+# its heap yields down to the base (base_limited = True): no static heap exists under that law.
 name: rheology_comparison
 description: four laws, one incline and one heap, matched parameters
 base:
   material: {d: 0.53e-3, rho_s: 2500.0, phi: 0.6}
   geometry: {theta_deg: 23.0}
 sweep:
+  zip:                     # the scene and its depth step together: the incline's layer is 10 mm deep;
+    geometry.kind: [inclined_plane, heap]        # the heap's domain is W = 142 d deep, the depth
+    geometry.depth: [0.01, 0.07526]              # mu_i's automatic search picks (domain_depth)
   product:
-    geometry.kind: [inclined_plane, heap]
     rheology.model: [mu_i, mu_i_regularized, drucker_prager, bingham]
 models:
   mu_i: {rheology: {mu_s: 0.38186, mu_2: 0.64347, I0: 0.279}}

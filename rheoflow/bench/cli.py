@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-DEFAULT_THROUGHPUT = Path(__file__).resolve().parents[2] / "configs" / "studies" / "bench_throughput.yaml"
+DEFAULT_THROUGHPUT = Path(__file__).resolve().parents[2] / "configs" / "studies" / "jop2006_fig5.yaml"
 
 
 def add_parser(sub) -> None:
@@ -14,7 +14,7 @@ def add_parser(sub) -> None:
     q.add_argument("--quick", action="store_true", help="fewer grids and kinds (a minute or two)")
     q.add_argument("--scenes", nargs="+", metavar="NAME", help="only these scenes (default: all)")
     q.add_argument("--throughput-study", default=str(DEFAULT_THROUGHPUT), metavar="STUDY",
-                   help="study run by every executor (default: configs/studies/bench_throughput.yaml)")
+                   help="study run by every executor (default: configs/studies/jop2006_fig5.yaml, the 44-case Fig. 5 study)")
     q.add_argument("--no-throughput", action="store_true", help="skip the executor comparison")
 
 

@@ -94,7 +94,7 @@ def _profiles(plt, plot, out, rows):
             unit = result.units.get(plot.profile, unit)
             x, y, axis = _profile(result, plot)
             others = ", ".join(f"{k.rsplit('.', 1)[-1]}={v}" for k, v in flat.items()
-                               if k in (rows[0].get("values") or {}) and k != plot.group_by)
+                               if k in (rows[0].get("values") or {}) and k != plot.group_by and k not in plot.where)
             label = ", ".join(p for p in (_label(plot, value), others) if p)
             ax.plot(x, y, label=label, color=f"C{list(_groups(plot, rows)).index(value) % 10}",
                     alpha=1.0 if n == 0 else 0.6, lw=1.2)
