@@ -4,6 +4,7 @@ from __future__ import annotations
 import io
 import math
 import os
+from pathlib import Path
 
 import pytest
 import yaml
@@ -223,3 +224,10 @@ def test_plots_are_written_beside_the_table(finished):
 def test_plot_needs_x_and_y_or_a_profile():
     with pytest.raises(ConfigError, match="study.plots.0: a diagnostics plot needs x and y"):
         load_study({"plots": [{"y": ["flow_rate"]}]})
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).parents[1] / "configs" / "studies").glob("*.yaml")),
+                         ids=lambda p: p.stem)
+def test_shipped_studies_validate(path):
+    s = load_study(path)
+    assert s.cases and len({c.hash for c in s.cases}) == len(s.cases)

@@ -55,7 +55,9 @@ def scenes(quick: bool = False) -> list[Scene]:
               # rtol 1e-8: at 1e-10 Newton stalls near 1e-10 on the plug's viscosity contrast (see the table)
               "exact", sensitivity={**bingham, "solver": {"cells": 200, "rtol": 1e-8}}, needs=("rheology:bingham",)),
         Scene("heap", "mu(I) heap, W = 142 d, 22.6 deg (reference: finest grid)",
-              {"base": heap, "sweep": {"product": {"solver.strategy": ["newton"], "solver.cells": heap_cells}}},
+              # Picard needs thousands of sweeps on this scene (physics.md 9): one coarse grid only
+              {"base": heap, "sweep": {"zip": {"solver.strategy": ["newton"] * len(heap_cells) + ["picard"],
+                                               "solver.cells": heap_cells + [[18, 20]]}}},
               "finest", compare={"err_flow_rate": "flow_rate", "err_surface_velocity": "surface_velocity_max"},
               sensitivity={**heap, "solver": {"cells": [36, 40]}}, needs=("geometry:heap",)),
     ]
