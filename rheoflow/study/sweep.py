@@ -21,11 +21,12 @@ from pathlib import Path
 
 import yaml
 
-from ..config import RunConfig, load_config, read_yaml
+from ..config import RheologySection, RunConfig, load_config, read_yaml
 from ..errors import ConfigError
 from .schema import StudySchema
 
 HASH_LENGTH = 10
+DEFAULT_MODEL = RheologySection.model_fields["model"].default
 
 
 @dataclass(frozen=True)
@@ -125,7 +126,8 @@ def expand(study: StudySchema, folder: Path = Path(".")) -> list[Case]:
         data = _deep(base)
         for key, value in values.items():
             assign(data, key, value)
-        model = (data.get("rheology") or {}).get("model", "mu_i") if isinstance(data.get("rheology"), dict) else None
+        rheology = data.get("rheology") if isinstance(data.get("rheology"), dict) else {}
+        model = rheology.get("model", DEFAULT_MODEL)
         if model in study.models:
             data = merge(data, study.models[model])
             for key, value in values.items():  # the swept value wins over the model block
