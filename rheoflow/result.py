@@ -169,7 +169,9 @@ class Result:
                          f"{a.get('dt_min', float('nan')):.2e} .. {a.get('dt_max', float('nan')):.2e} s; {a.get('message')}")
         for key, label, unit in (("surface_velocity", "surface velocity", "m/s"),
                                  ("surface_velocity_max", "max surface velocity", "m/s"),
-                                 ("flow_rate", "flow rate", "m^2/s"), ("Q_star", "Q*", "")):
+                                 ("flow_rate", "flow rate", "m^2/s"), ("Q_star", "Q*", ""),
+                                 ("theta_found_deg", "slope found", "deg"),
+                                 ("flowing_thickness_max", "max flowing thickness", "m")):
             if key in d:
                 lines.append(f"{label:<10} {d[key]:.6g} {unit}".rstrip())
         for note in d.get("notes", "").split("; ") if d.get("notes") else []:
