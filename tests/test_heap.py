@@ -213,3 +213,31 @@ def test_result_file_round_trip(fig3, tmp_path):
     assert np.array_equal(back.u, fig3.u) and np.array_equal(back.mesh["y"], fig3.mesh["y"])
     assert back.units["flowing_thickness_profile"] == "m" and back.units["surface_velocity_profile"] == "m/s"
     assert back.diagnostics["theta_deg"] == 22.6 and back.attrs["geometry"] == "heap"
+
+
+def test_graded_grid_matches_duct_series():
+    depth, viscosity = 0.5 * W, 2.0
+    force = 0.6 * 2500 * G * math.sin(math.radians(10.0))
+    r = heap((32, 16), rheology={"model": "newtonian", "viscosity": viscosity}, theta_deg=10.0, depth=depth,
+             surface_grading=3.0)
+    dz = np.diff(np.concatenate([[0.0], 0.5 * (r.mesh["z"][1:] + r.mesh["z"][:-1]), [depth]]))
+    assert dz[0] > 2 * dz[-1]  # graded toward the free surface
+    y, z = np.meshgrid(r.mesh["y"], r.mesh["z"], indexing="ij")
+    exact = duct_series(y, z, W, depth, force, viscosity)
+    assert np.sqrt(np.mean((r.u - exact) ** 2)) < 5e-3 * np.sqrt(np.mean(exact**2))
+
+
+def test_resolved_config_of_an_inverse_run_validates_to_itself():
+    from rheoflow.config import load_config
+
+    cfg = load_config("configs/heap/jop2006_fig3.yaml", ["geometry.theta_deg=null", "geometry.Q_star=15.2"])
+    again = load_config(__import__("yaml").safe_load(cfg.to_yaml()))
+    assert again.to_yaml() == cfg.to_yaml() and again.geometry.params.inverse
+
+
+@pytest.mark.slow
+def test_picard_baseline_reaches_the_newton_answer():
+    newton = heap((12, 16), theta_deg=22.6, depth=W)
+    picard = heap((12, 16), theta_deg=22.6, depth=W, solver={"strategy": "picard"})
+    assert picard.converged and picard.iterations > 20 * newton.iterations
+    assert picard.diagnostics["Q_star"] == pytest.approx(newton.diagnostics["Q_star"], rel=1e-6)
