@@ -119,12 +119,24 @@ def test_newton_cold_start_few_tens_of_linear_solves_and_picard_agrees():
     np.testing.assert_allclose(picard.u, newton.u, rtol=1e-7, atol=1e-12)
 
 
-def test_newton_converges_quadratically_at_the_end():
-    r = solve(25.0, 200, solver={"rtol": 1e-12})
+@pytest.mark.parametrize("linearization", ["primal", "primal_dual"])
+def test_newton_converges_quadratically_at_the_end(linearization):
+    r = solve(25.0, 200, solver={"rtol": 1e-10, "linearization": linearization})
     h = r.residual_history
-    # the last three residuals of the final level: each at most about the square of the previous one
-    assert h[-1] < 1e-12 and h[-2] < 1e-5
+    assert r.attrs["residual_floor"] < 1e-10  # the tolerance is reachable here
+    # the last step of the final level squares the residual (up to a constant)
+    assert h[-1] < 1e-10 and h[-2] < 1e-5
     assert h[-1] <= 10 * h[-2] ** 1.5
+
+
+def test_moving_plug_converges_to_the_round_off_floor():
+    # a Bingham film: the plug's regularised viscosity is tau_y/eps, so round-off in the residual
+    # exceeds the default tolerance; Newton must stop there, say so, and still be accurate
+    r = solve(25.0, 200, rheology={"model": "bingham", "yield_stress": 10.0, "plastic_viscosity": 1.0})
+    assert r.converged and r.attrs["residual_floor"] > r.attrs["rtol"]
+    assert r.residual <= r.attrs["residual_floor"]
+    assert "round-off floor" in r.attrs["message"]
+    assert r.diagnostics["l2_error"] < 1e-4
 
 
 @pytest.mark.parametrize("kind", ["bercovier_engelman", "papanastasiou", "cap"])

@@ -17,6 +17,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
+from ..errors import ConfigError
 from ..geometry.base import Problem
 from ..result import Result
 from ..schema import StrictModel
@@ -35,6 +36,9 @@ class FipyParams(StrictModel):
         None, description="regularisation scales before the target, in units of sqrt(g/d), decreasing; "
                           "default: 1e-1, 1e-3, 1e-5, ... above the target")
     line_search: bool = Field(True, description="backtracking line search in Newton")
+    linearization: Literal["auto", "primal", "primal_dual"] = Field(
+        "auto", description="Newton Jacobian: primal (exact), primal_dual (yield stress as a dual face "
+                            "variable), auto = primal_dual for regularised yield-stress laws")
 
     @field_validator("cells")
     @classmethod
@@ -83,9 +87,12 @@ class FipySteady(Solver):
         u0 = np.zeros(len(disc.volumes)) if initial is None else _to_fipy_order(np.asarray(initial, float))
         linearization = None
         if p.strategy == "newton":
-            # 2-D yield-stress flows (the heap) need the primal-dual Jacobian to converge in a few
-            # dozen steps; 1-D problems keep the primal one
-            if problem.dimension == 2 and PrimalDual.applies(problem):
+            # yield-stress flows converge in about half the steps with the primal-dual Jacobian (heap
+            # 36 x 80: 51 -> 35 linear solves; Bingham film: 50 -> 25; static incline: 40 -> 24)
+            if p.linearization == "primal_dual" or (p.linearization == "auto" and PrimalDual.applies(problem)):
+                if not PrimalDual.applies(problem):
+                    raise ConfigError(f"solver.linearization: primal_dual needs a yield-stress law with a "
+                                      f"regularisation; {law.name} is not one")
                 linearization = PrimalDual(disc)
             u, rec = newton(disc, levels, u0, p.rtol, p.level_rtol, p.max_iterations or 200, p.line_search,
                             linearization)
@@ -106,7 +113,9 @@ class FipySteady(Solver):
                    "newton_linearization": linearization.name if linearization else "primal (exact Jacobian)",
                    "regularization": reg.describe(), "regularization_kind": reg.kind,
                    "regularization_eps_per_s": reg.eps,
-                   "continuation_scales": np.asarray(scales, float), "message": rec.message or "converged"},
+                   "continuation_scales": np.asarray(scales, float), "residual_floor": rec.floor,
+                   "message": rec.message or ("converged to the round-off floor of the residual, above rtol"
+                                              if rec.floor_limited else "converged")},
         )
         result.wall_time_s = time.perf_counter() - start
         return result

@@ -9,6 +9,9 @@ with ``alpha`` halved until the Armijo condition ``|R(u + alpha du)| <= (1 - 1e-
 holds (Dennis & Schnabel, Numerical Methods for Unconstrained Optimization, 1983, sect. 6.3).
 Intermediate levels stop at a loose tolerance; the last at ``rtol``. Convergence is measured by the
 relative residual ``|R|_2 / |R_ref|_2``, ``R_ref`` the residual of ``u = 0`` (the driving forces).
+Where ``rtol`` lies below the round-off floor of the residual (a moving rigid plug), an iteration
+that stalls (less than halves the residual) beneath that floor ends the level as converged, and the
+record says so (:func:`stalled_at_floor`).
 Linear systems are factorised by SuperLU with the ``MMD_AT_PLUS_A`` ordering, which suits these
 structurally symmetric matrices better than the default COLAMD (physics.md section 9).
 """
@@ -33,6 +36,19 @@ class Record:
     history: list = field(default_factory=list)
     converged: bool = False
     message: str = ""
+    floor: float = 0.0  # relative residual round-off can produce, at the end
+    floor_limited: bool = False
+
+
+def stalled_at_floor(rec, disc, u, law, ref, r, r_before) -> bool:
+    """True when the residual ``r`` no longer falls (above half of ``r_before``) and lies beneath
+    the round-off floor of :meth:`Discretization.residual_floor`: the solution is as exact as the
+    arithmetic allows."""
+    rec.floor = disc.residual_floor(u, law) / ref
+    if r <= rec.floor and r > 0.5 * r_before:
+        rec.floor_limited = True
+        return True
+    return False
 
 
 def reference_norm(disc, rheology) -> float:
@@ -72,10 +88,13 @@ def newton(disc, levels, u, rtol, level_rtol, max_iterations, line_search=True,
             if linearization:
                 linearization.accept(du, alpha)
             R, J = linearize(u, law)
-            r = np.linalg.norm(R) / ref
+            r, r_before = np.linalg.norm(R) / ref, r
             rec.iterations += 1
             rec.history.append(r)
+            if r > tol and stalled_at_floor(rec, disc, u, law, ref, r, r_before):
+                break
     rec.converged = True
+    rec.floor = disc.residual_floor(u, levels[-1]) / ref
     return u, rec
 
 

@@ -197,3 +197,12 @@ class Discretization:
 
     def normal_gradient(self, u):
         return self.Gn @ u + self.gn_wall
+
+    def residual_floor(self, u, rheology) -> float:
+        """|R|_2 that round-off alone can produce at ``u``: each face flux carries the error of its
+        difference ``(u_1 - u_0)/d``, about ``eps_mach (|u_0| + |u_1|)/d`` times ``A eta``. Where a
+        rigid plug moves (huge regularised viscosity, velocity far from zero) this floor lies well
+        above a tight tolerance, and no iteration can go below it."""
+        eta = self.face_viscosity(u, rheology)
+        spread = abs(self.Gn) @ np.abs(u) + np.abs(self.gn_wall)
+        return float(np.finfo(float).eps * np.linalg.norm(abs(self.D) @ (self.areas * eta * spread)))

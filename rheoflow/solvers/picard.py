@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _fipy
-from .newton import Record, reference_norm
+from .newton import Record, reference_norm, stalled_at_floor
 
 LINEAR_SOLVER = "fipy LinearLUSolver (scipy suite)"
 
@@ -41,9 +41,12 @@ def picard(disc, levels, u, rtol, level_rtol, max_iterations) -> tuple[np.ndarra
             coeff.setValue(disc.face_viscosity(u, law))
             equation.solve(var, solver=lu)
             u = np.array(var.value)
-            r = np.linalg.norm(disc.residual(u, law)) / ref
+            r, r_before = np.linalg.norm(disc.residual(u, law)) / ref, r
             rec.iterations += 1
             rec.linear_solves += 1
             rec.history.append(r)
+            if r > tol and stalled_at_floor(rec, disc, u, law, ref, r, r_before):
+                break
     rec.converged = True
+    rec.floor = disc.residual_floor(u, levels[-1]) / ref
     return u, rec

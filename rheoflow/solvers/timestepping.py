@@ -52,6 +52,9 @@ class StepOperator:
     def residual(self, u, rheology):
         return self.disc.residual(u, rheology) - self.mass * (self.a0 * u + self.history) / self.h
 
+    def residual_floor(self, u, rheology) -> float:
+        return self.disc.residual_floor(u, rheology)
+
     def residual_and_jacobian(self, u, rheology):
         R, J = self.disc.residual_and_jacobian(u, rheology)
         F = R - self.mass * (self.a0 * u + self.history) / self.h
