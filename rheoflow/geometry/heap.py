@@ -69,6 +69,9 @@ class Heap(Geometry):
     Params = HeapParams
     default_cells = (72, 80)
     """[n_y over the full width, n_z]: the half-channel equivalent of the paper's 71 x 80 grid."""
+    example_params = {"depth": 142 * PAPER_D}
+    """For the contract suite: a fixed depth, so that laws without a yield stress (which cannot have
+    an automatic depth) run here too, as a base-limited channel."""
 
     # -- the reduced problem ---------------------------------------------------------------------
 
