@@ -48,4 +48,5 @@ def load(path: str | Path) -> Result:
 
 
 def _params(params) -> str:
-    return ", ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v}" for k, v in params.model_dump().items())
+    return ", ".join(f"{k}={v:.6g}" if isinstance(v, float) else f"{k}={v}"
+                     for k, v in params.model_dump().items() if v is not None)

@@ -91,7 +91,7 @@ def _run(args) -> int:
     result = run(cfg)
     result.save(out, overwrite=args.overwrite)
     print(result.summary())
-    print(f"wrote      {out}")
+    print(f"wrote {out}")
     if not result.converged:
         raise NotConvergedError(f"{result.attrs.get('message')}; the unconverged result is in {out}")
     return 0

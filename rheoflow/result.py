@@ -156,28 +156,29 @@ class Result:
     def summary(self) -> str:
         a, d = self.attrs, self.diagnostics
         grid = " x ".join(str(len(v)) for v in self.mesh.values())
-        lines = [
-            f"model      {a.get('rheology_description', a.get('rheology'))}",
-            f"scene      {a.get('geometry_description', a.get('geometry'))}",
-            f"grid       {grid} cells ({a.get('reduction', '')})",
-            f"solver     {a.get('solver')} {a.get('strategy', '')}; regularisation {a.get('regularization')}",
-            f"converged  {self.converged} after {self.iterations} iterations, "
-            f"{a.get('linear_solves', '?')} linear solves, relative residual {self.residual:.2e}",
+        rows = [
+            ("model", a.get("rheology_description", a.get("rheology"))),
+            ("scene", a.get("geometry_description", a.get("geometry"))),
+            ("grid", f"{grid} cells ({a.get('reduction', '')})"),
+            ("solver", f"{a.get('solver')} {a.get('strategy', '')}; regularisation {a.get('regularization')}"),
+            ("converged", f"{self.converged} after {self.iterations} iterations, {a.get('linear_solves', '?')} "
+                          f"linear solves, relative residual {self.residual:.2e} ({a.get('message', '')})"),
         ]
         if self.time:  # transient runs
-            lines.append(f"time       {a.get('steps')} steps ({a.get('rejected_steps_error', 0)} rejected), dt "
-                         f"{a.get('dt_min', float('nan')):.2e} .. {a.get('dt_max', float('nan')):.2e} s; {a.get('message')}")
+            rows.append(("time", f"{a.get('steps')} steps ({a.get('rejected_steps_error', 0)} rejected), dt "
+                                 f"{a.get('dt_min', float('nan')):.2e} .. {a.get('dt_max', float('nan')):.2e} s"))
         for key, label, unit in (("surface_velocity", "surface velocity", "m/s"),
                                  ("surface_velocity_max", "max surface velocity", "m/s"),
                                  ("flow_rate", "flow rate", "m^2/s"), ("Q_star", "Q*", ""),
                                  ("theta_found_deg", "slope found", "deg"),
-                                 ("flowing_thickness_max", "max flowing thickness", "m")):
+                                 ("flowing_thickness_max", "max flowing thickness", "m"),
+                                 ("l2_error", "L2 error vs exact", "")):
             if key in d:
-                lines.append(f"{label:<10} {d[key]:.6g} {unit}".rstrip())
-        for note in d.get("notes", "").split("; ") if d.get("notes") else []:
-            lines.append(f"note       {note}")
-        lines.append(f"wall time  {self.wall_time_s:.3f} s")
-        return "\n".join(lines)
+                rows.append((label, f"{d[key]:.6g} {unit}".rstrip()))
+        rows += [("note", note) for note in (d.get("notes") or "").split("; ") if note]
+        rows.append(("wall time", f"{self.wall_time_s:.3f} s"))
+        width = max(len(label) for label, _ in rows)
+        return "\n".join(f"{label:<{width}}  {text}" for label, text in rows)
 
 
 def _attr(value):
