@@ -30,11 +30,7 @@ models:
   mu_i: {rheology: {mu_s: 0.38186, mu_2: 0.64347, I0: 0.279}}
   mu_i_regularized: {rheology: {mu_s: 0.38186, mu_2: 0.64347, I0: 0.279, alpha: 1.9, mu_inf: 0.05}}
   drucker_prager: {rheology: {mu_s: 0.38186, cohesion: 0.0, viscosity: 0.20}}
-  # Bingham's plug: Newton stalls near a relative residual of 1e-8 below eps = 1e-4 sqrt(g/d) (bench:
-  # docs/performance.md), so this law runs at eps = 1e-4 and rtol = 1e-8; its flow rate moves by
-  # about 1e-5 relative between eps = 1e-4 and 1e-5 (sensitivity report).
-  bingham: {rheology: {yield_stress: 26.0, plastic_viscosity: 0.20, regularization: {scale: 1.0e-4}},
-            solver: {rtol: 1.0e-8}}
+  bingham: {rheology: {yield_stress: 26.0, plastic_viscosity: 0.20}}
 plots:
   - {x: rheology.model, y: [flow_rate, Q_star], group_by: geometry.kind, logy: true}
   - {profile: u, group_by: rheology.model, where: {geometry.kind: inclined_plane}, name: incline_u}

@@ -52,8 +52,7 @@ def scenes(quick: bool = False) -> list[Scene]:
                                                       "rheology.regularization.kind": kinds,
                                                       "rheology.regularization.scale": [1e-2, 1e-3, 1e-4],
                                                       "solver.cells": cells}}},
-              # rtol 1e-8: at 1e-10 Newton stalls near 1e-10 on the plug's viscosity contrast (see the table)
-              "exact", sensitivity={**bingham, "solver": {"cells": 200, "rtol": 1e-8}}, needs=("rheology:bingham",)),
+              "exact", sensitivity={**bingham, "solver": {"cells": 800}}, needs=("rheology:bingham",)),
         Scene("heap", "mu(I) heap, W = 142 d, 22.6 deg (reference: finest grid)",
               # Picard needs thousands of sweeps on this scene (physics.md 9): one coarse grid only
               {"base": heap, "sweep": {"zip": {"solver.strategy": ["newton"] * len(heap_cells) + ["picard"],

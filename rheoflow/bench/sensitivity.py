@@ -19,12 +19,14 @@ from ..study.sweep import merge
 from .scenes import REG_KINDS, Scene
 
 SCALES = [1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
-STATIC_KEYS = {"theta_deg", "depth", "width", "notes"}  # inputs echoed as diagnostics, not results
+STATIC_KEYS = {"theta_deg", "tan_theta", "depth", "width", "notes"}  # inputs echoed as diagnostics, not results
 
 
 def _is_result(key: str) -> bool:
-    """Diagnostics that are answers: not echoed inputs, not exact values, not errors against them."""
-    return key not in STATIC_KEYS and not key.endswith("_exact") and not key.endswith("_error")
+    """Diagnostics that are answers: not echoed inputs, not exact values, not errors against them,
+    not the geometry's own estimates of the regularisation error."""
+    return (key not in STATIC_KEYS and not key.endswith(("_exact", "_error", "_over_d", "domain_depth"))
+            and not key.startswith("creep_"))  # creep_* estimate the regularisation itself
 
 
 def run_sensitivity(scene: Scene, scales=SCALES, kinds=REG_KINDS) -> list[dict]:
@@ -75,13 +77,19 @@ def table(rows: list[dict], kind: str) -> str:
     scales = sorted({r["scale"] for r in mine}, reverse=True)
     lines = ["| diagnostic | " + " | ".join(f"{s:.0e}" for s in scales) + " |",
              "|---|" + "---:|" * len(scales)]
+    unchanged = [key for key in dict.fromkeys(r["diagnostic"] for r in mine)
+                 if all(r["rel_change"] == 0 for r in mine if r["diagnostic"] == key)]
     for key in dict.fromkeys(r["diagnostic"] for r in mine):
+        if key in unchanged:
+            continue
         cells = []
         for s in scales:
             r = next(x for x in mine if x["diagnostic"] == key and x["scale"] == s)
             text = "0" if r["rel_change"] == 0 else (f"{r['rel_change']:.1e}" if _number(r["rel_change"]) else "-")
             cells.append(text + ("" if r["converged"] else "*"))
         lines.append(f"| {key} | " + " | ".join(cells) + " |")
+    if unchanged:
+        lines.append(f"\nUnchanged at every scale: {', '.join(unchanged)}.")
     return "\n".join(lines) + "\n"
 
 
