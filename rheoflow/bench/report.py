@@ -100,6 +100,10 @@ def _work_section(scene, rows, png, root) -> str:
                      f" | {_fmt(r.get('linear_solves', ''))} | {_fmt(r.get('wall_time_s', math.nan), '.3f')}"
                      f" | {_fmt(r.get('peak_memory_mb', math.nan), '.1f')} | {_fmt(r.get('err_u_l2', math.nan))}"
                      f" | {_fmt(r.get('err_flow_rate', math.nan))} | {_fmt(r.get('err_surface_velocity', math.nan))} |")
+    ratios = _strategy_ratios(rows)
+    if ratios:
+        lines.append("\nPicard / Newton on the same grid and regularisation, wall time (linear solves): "
+                     + "; ".join(ratios) + ".")
     failed = [r for r in rows if r.get("error")]
     if failed:
         lines.append("\nNot converged or failed: " + "; ".join(f"{r['line']} at {r['cells']}: {r['error']}"
@@ -107,6 +111,17 @@ def _work_section(scene, rows, png, root) -> str:
     if png:
         lines.append(f"\n![work-precision {scene.name}]({png.relative_to(root)})")
     return "\n".join(lines) + "\n"
+
+
+def _strategy_ratios(rows) -> list[str]:
+    by = {(r["strategy"], r["cells"], r["regularization"], r["scale"]): r for r in rows if r.get("converged")}
+    out = []
+    for (strategy, cells, kind, scale), picard in by.items():
+        newton = by.get(("newton", cells, kind, scale))
+        if strategy == "picard" and newton and newton["wall_time_s"] > 0:
+            out.append(f"{cells} cells: x{picard['wall_time_s'] / newton['wall_time_s']:.0f} "
+                       f"(x{picard['linear_solves'] / max(newton['linear_solves'], 1):.0f})")
+    return out
 
 
 def _sensitivity_section(scene, rows, kinds, png, root) -> str:
