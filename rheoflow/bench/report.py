@@ -119,8 +119,8 @@ def _strategy_ratios(rows) -> list[str]:
     for (strategy, cells, kind, scale), picard in by.items():
         newton = by.get(("newton", cells, kind, scale))
         if strategy == "picard" and newton and newton["wall_time_s"] > 0:
-            out.append(f"{cells} cells: x{picard['wall_time_s'] / newton['wall_time_s']:.0f} "
-                       f"(x{picard['linear_solves'] / max(newton['linear_solves'], 1):.0f})")
+            out.append(f"{cells} cells: x{picard['wall_time_s'] / newton['wall_time_s']:.3g} "
+                       f"(x{picard['linear_solves'] / max(newton['linear_solves'], 1):.3g})")
     return out
 
 
@@ -139,7 +139,9 @@ def _sensitivity_section(scene, rows, kinds, png, root) -> str:
 
 def _throughput_section(study, rows) -> str:
     lines = [f"## Executor throughput\n",
-             f"The study `{Path(study).name}` run fresh by each executor in turn (start-up included).\n",
+             f"The study `{Path(study).name}` run fresh by each executor in turn (start-up included), "
+             f"{throughput.REPEAT} rounds interleaved, the best round of each kept (the machine is shared: "
+             "other work slows some rounds).\n",
              "| executor | cases | ok | wall time [s] | cases/s | speed-up vs 1 process |", "|---|---:|---:|---:|---:|---:|"]
     for r in rows:
         lines.append(f"| {r['executor']} | {r['cases']} | {r['ok']} | {_fmt(r['wall_time_s'], '.2f')} | "

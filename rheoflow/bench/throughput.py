@@ -2,8 +2,9 @@
 
 Each executor runs every case of the study from scratch into its own temporary folder, and the
 time is the whole :func:`rheoflow.study.run_study` call (pool or cluster start-up included: that is
-what a user waits for). Ratios against the single-process run are the result; absolute rates drift
-with the load of a shared machine.
+what a user waits for). The executors run in turn, ``repeat`` rounds interleaved, and each keeps its
+best round: on a shared machine other work slows some rounds, never speeds one up. Ratios against
+the single-process run are the result; absolute rates drift with the load.
 """
 from __future__ import annotations
 
@@ -18,7 +19,21 @@ EXECUTORS = [("local, 1 process", None, 1), ("local, 2 processes", None, 2),
              ("dask LocalCluster, 2 workers", "local", 2)]
 
 
-def run_throughput(study_path: str | Path, executors=EXECUTORS) -> list[dict]:
+REPEAT = 2
+
+
+def run_throughput(study_path: str | Path, executors=EXECUTORS, repeat: int = REPEAT) -> list[dict]:
+    """The best of ``repeat`` interleaved rounds for each executor."""
+    rounds = [_round(study_path, executors) for _ in range(repeat)]
+    best = [min((r[k] for r in rounds), key=lambda row: row["wall_time_s"] if row["ok"] else float("inf"))
+            for k in range(len(executors))]
+    serial = best[0]["wall_time_s"]
+    for row in best:
+        row["speedup"] = serial / row["wall_time_s"]
+    return best
+
+
+def _round(study_path, executors) -> list[dict]:
     study = load_study(study_path)
     rows = []
     for label, scheduler, workers in executors:
@@ -36,7 +51,4 @@ def run_throughput(study_path: str | Path, executors=EXECUTORS) -> list[dict]:
         rows.append({"executor": label, "cases": len(table), "wall_time_s": elapsed,
                      "cases_per_s": len(table) / elapsed, "ok": sum(r["status"] == "ok" for r in table),
                      "error": ""})
-    serial = rows[0]["wall_time_s"]
-    for row in rows:
-        row["speedup"] = serial / row["wall_time_s"]
     return rows
