@@ -15,17 +15,7 @@ import sys
 import time
 
 import rheoflow
-
-
-def best_run(config, repeat):
-    best = None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = rheoflow.run(config)
-        elapsed = time.perf_counter() - start
-        if best is None or elapsed < best[0]:
-            best = (elapsed, result)
-    return best
+from timing import best_run
 
 
 def command_time(argv, repeat):

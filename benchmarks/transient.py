@@ -14,25 +14,14 @@ from __future__ import annotations
 
 import argparse
 import math
-import time
 
 import numpy as np
 
 import rheoflow
+from timing import best_run
 from rheoflow.schema import G
 
 D = 0.53e-3
-
-
-def best_run(config, repeat):
-    best = None
-    for _ in range(repeat):
-        start = time.perf_counter()
-        result = rheoflow.run(config)
-        elapsed = time.perf_counter() - start
-        if best is None or elapsed < best[0]:
-            best = (elapsed, result)
-    return best
 
 
 def main():

@@ -137,15 +137,21 @@ def apply_overrides(data: dict, overrides: list[str] | None) -> dict:
             value = yaml.safe_load(text)
         except yaml.YAMLError:
             value = text
-        parts = key.strip().split(".")
-        node = data
-        for depth, part in enumerate(parts[:-1]):
-            child = node.setdefault(part, {})
-            if not isinstance(child, dict):
-                raise ConfigError(f"--set {item!r}: {'.'.join(parts[:depth + 1])} is a value, not a section")
-            node = child
-        node[parts[-1]] = value
+        assign(data, key.strip(), value, f"--set {item!r}")
     return data
+
+
+def assign(data: dict, key: str, value, what: str) -> None:
+    """Set the dotted ``key`` in a nested mapping, creating sections on the way; ``what`` names the
+    assignment in the error raised when a section on the path is a value."""
+    parts = key.split(".")
+    node = data
+    for depth, part in enumerate(parts[:-1]):
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise ConfigError(f"{what}: {'.'.join(parts[:depth + 1])} is a value, not a section")
+        node = child
+    node[parts[-1]] = value
 
 
 def load_config(source: str | Path | Mapping | None = None, overrides: list[str] | None = None) -> RunConfig:
@@ -194,18 +200,29 @@ def _component(section: str, selector: str, value: _Section) -> Component:
 
 
 def format_errors(exc: ValidationError, prefix: tuple = ()) -> str:
-    """One line per problem: ``key.path: reason (got value)``."""
-    lines = []
+    """One line per offending key: ``key.path: reason (got value)``. The branches of a union
+    (``int | list[int]``) report under the key itself, their reasons joined by "or"."""
+    reasons: dict[str, list[str]] = {}
     for err in exc.errors(include_url=False):
-        loc = ".".join(str(p) for p in (*prefix, *err["loc"])) or "config"
+        loc = ".".join(str(p) for p in (*prefix, *err["loc"]) if not _is_type_tag(p)) or "config"
         if err["type"] == "extra_forbidden":
-            lines.append(f"{loc}: unknown key")
-            continue
-        msg = err["msg"].removeprefix("Value error, ")
-        got = err.get("input")
-        shown = "" if isinstance(got, (dict, list)) and err["type"] != "missing" else f" (got {got!r})"
-        lines.append(f"{loc}: {msg}{shown if err['type'] != 'missing' else ''}")
-    return "\n".join(lines)
+            reason = "unknown key"
+        else:
+            got = err.get("input")
+            shown = "" if err["type"] == "missing" or isinstance(got, (dict, list)) else f" (got {got!r})"
+            reason = err["msg"].removeprefix("Value error, ") + shown
+        if reason not in reasons.setdefault(loc, []):
+            reasons[loc].append(reason)
+    return "\n".join(f"{loc}: {' or '.join(why)}" for loc, why in reasons.items())
+
+
+def _is_type_tag(part) -> bool:
+    """pydantic names union branches in an error's location (``int``, ``list[int]``,
+    ``function-after[...]``); config keys are identifiers and never these."""
+    return isinstance(part, str) and (part in _TYPE_TAGS or any(c in part for c in "[-"))
+
+
+_TYPE_TAGS = {"int", "float", "str", "bool", "list", "dict", "none", "tuple"}
 
 
 def _deepcopy(data: Any) -> Any:

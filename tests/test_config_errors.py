@@ -1,5 +1,4 @@
 """Bad input: one readable line naming the key path and the reason, exit code 2, nothing written."""
-import textwrap
 
 import pytest
 
@@ -15,7 +14,7 @@ CASES = {
     "zero grain size": ("material:\n  d: 0\n", "material.d", "greater than 0"),
     "phi above one": ("material:\n  phi: 1.2\n", "material.phi", "less than 1"),
     "phi zero": ("material:\n  phi: 0\n", "material.phi", "greater than 0"),
-    "zero cells": ("solver:\n  cells: 0\n", "solver.cells", "positive"),
+    "zero cells": ("solver:\n  cells: 0\n", "solver.cells", "must be positive (got 0)"),
     "unknown model": ("rheology:\n  model: mu_j\n", "rheology.model", "did you mean 'mu_i'"),
     "unknown geometry": ("geometry:\n  kind: inclined\n", "geometry.kind", "known: "),
     "unknown strategy": ("solver:\n  strategy: fast\n", "solver.strategy", "'newton' or 'picard'"),

@@ -138,7 +138,7 @@ def _sensitivity_section(scene, rows, kinds, png, root) -> str:
 
 
 def _throughput_section(study, rows) -> str:
-    lines = [f"## Executor throughput\n",
+    lines = ["## Executor throughput\n",
              f"The study `{Path(study).name}` run fresh by each executor in turn (start-up included), "
              f"{throughput.REPEAT} rounds interleaved, the best round of each kept (the machine is shared: "
              "other work slows some rounds).\n",

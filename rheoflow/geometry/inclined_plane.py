@@ -72,7 +72,7 @@ class InclinedPlane(Geometry):
                        notes={"reduction": "1-D u(z), hydrostatic pressure, no pressure solve"})
 
     def diagnostics(self, problem, result):
-        u, z = result.u, result.mesh["z"]
+        u = result.u
         dz = problem.axes[0].widths
         m = self.material
         q = float(np.sum(u * dz))

@@ -235,7 +235,7 @@ class SimpleShear(Geometry):
 
     def diagnostics(self, problem, result):
         d, profiles = self._state(problem.rheology, result)
-        u, z = result.u, result.mesh["z"]
+        u = result.u
         if self.rate_controlled:
             d["wall_velocity"] = self.params.wall_velocity
         else:  # the top cell's value extrapolated to the plate with the rate the flow curve gives there

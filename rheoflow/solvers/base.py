@@ -7,13 +7,26 @@ fields of the core contract and its convergence record. Register it under ``rheo
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import ClassVar
+from typing import Annotated, ClassVar
 
 import numpy as np
-from pydantic import BaseModel
+from pydantic import AfterValidator, BaseModel, Field
 
 from ..geometry.base import Problem
 from ..result import Result
+
+
+def _positive_cells(v):
+    for n in [v] if isinstance(v, int) else (v or []):
+        if n < 1:
+            raise ValueError("cell counts must be positive" + ("" if isinstance(v, int) else f", got {v}"))
+    return v
+
+
+CellsField = Field(None, description="cells per axis (a number for 1-D, a list [n_y, n_z] for 2-D); "
+                                    "the scene's default if omitted")
+Cells = Annotated[int | list[int] | None, AfterValidator(_positive_cells)]
+"""The ``cells`` parameter of a mesh-based solver: ``cells: Cells = CellsField``."""
 
 
 class Solver(ABC):

@@ -15,18 +15,18 @@ import time
 from typing import Literal
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, model_validator
 
 from ..errors import ConfigError
 from ..geometry.base import Problem
 from ..result import Result
 from ..schema import StrictModel
-from .base import Solver, cell_fields
+from .base import Cells, CellsField, Solver, cell_fields
 
 
 class FipyParams(StrictModel):
     strategy: Literal["newton", "picard"] = Field("newton", description="nonlinear iteration")
-    cells: int | list[int] | None = Field(None, description="cells per axis; the scene's default if omitted")
+    cells: Cells = CellsField
     rtol: float = Field(1e-10, gt=0, lt=1, description="relative residual |R|/|R(u=0)| to reach")
     level_rtol: float = Field(1e-4, gt=0, lt=1,
                               description="relative residual at the intermediate continuation levels")
@@ -39,14 +39,6 @@ class FipyParams(StrictModel):
     linearization: Literal["auto", "primal", "primal_dual"] = Field(
         "auto", description="Newton Jacobian: primal (exact), primal_dual (yield stress as a dual face "
                             "variable), auto = primal_dual for regularised yield-stress laws")
-
-    @field_validator("cells")
-    @classmethod
-    def _positive_cells(cls, v):
-        for n in [v] if isinstance(v, int) else (v or []):
-            if n < 1:
-                raise ValueError(f"cell counts must be positive, got {n}")
-        return v
 
     @model_validator(mode="after")
     def _decreasing(self):

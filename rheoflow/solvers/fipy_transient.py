@@ -28,7 +28,7 @@ from pydantic import Field, ValidationInfo, field_validator
 from ..geometry.base import Problem
 from ..result import Result
 from ..schema import StrictModel
-from .base import Solver, cell_fields
+from .base import Cells, CellsField, Solver, cell_fields
 from .fipy_steady import _from_fipy_order, _to_fipy_order
 
 
@@ -38,7 +38,7 @@ class IllPosedWarning(UserWarning):
 
 class FipyTransientParams(StrictModel):
     scheme: Literal["bdf2", "backward_euler"] = Field("bdf2", description="implicit time integrator")
-    cells: int | list[int] | None = Field(None, description="cells per axis; the scene's default if omitted")
+    cells: Cells = CellsField
     t_end: float = Field(10.0, gt=0, description="final time [s] (the run may stop earlier at steady state)")
     output_times: list[float] = Field(default_factory=list, description="times [s] of field snapshots, in [0, t_end]")
     stop_at_steady: bool = Field(True, description="stop once the steady residual is below steady_rtol")
@@ -52,14 +52,6 @@ class FipyTransientParams(StrictModel):
     newton_max_iterations: int = Field(30, gt=0, description="Newton iterations per step before it is retried smaller")
     max_steps: int = Field(100_000, gt=0, description="accepted steps allowed")
     progress: bool = Field(True, description="progress bar on stderr (only when it is a terminal)")
-
-    @field_validator("cells")
-    @classmethod
-    def _positive_cells(cls, v):
-        for n in [v] if isinstance(v, int) else (v or []):
-            if n < 1:
-                raise ValueError(f"cell counts must be positive, got {n}")
-        return v
 
     @field_validator("output_times")
     @classmethod

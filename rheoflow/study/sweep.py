@@ -21,7 +21,7 @@ from pathlib import Path
 
 import yaml
 
-from ..config import RheologySection, RunConfig, load_config, read_yaml
+from ..config import RheologySection, RunConfig, assign, load_config, read_yaml
 from ..errors import ConfigError
 from .schema import StudySchema
 
@@ -62,18 +62,6 @@ def readable_name(values: dict) -> str:
         shown = "x".join(str(v) for v in value) if isinstance(value, list) else str(value)
         parts.append(f"{key.rsplit('.', 1)[-1]}-{shown}")
     return re.sub(r"[^A-Za-z0-9._-]+", "_", "_".join(parts)) or "case"
-
-
-def assign(data: dict, key: str, value) -> None:
-    """Set a dotted key in a nested mapping, creating sections on the way."""
-    parts = key.split(".")
-    node = data
-    for depth, part in enumerate(parts[:-1]):
-        child = node.setdefault(part, {})
-        if not isinstance(child, dict):
-            raise ConfigError(f"sweep key {key}: {'.'.join(parts[:depth + 1])} is a value, not a section")
-        node = child
-    node[parts[-1]] = value
 
 
 def merge(base: dict, block: dict) -> dict:
@@ -125,13 +113,13 @@ def expand(study: StudySchema, folder: Path = Path(".")) -> list[Case]:
     for index, values in enumerate(combinations(study)):
         data = _deep(base)
         for key, value in values.items():
-            assign(data, key, value)
+            assign(data, key, value, f"sweep key {key}")
         rheology = data.get("rheology") if isinstance(data.get("rheology"), dict) else {}
         model = rheology.get("model", DEFAULT_MODEL)
         if model in study.models:
             data = merge(data, study.models[model])
             for key, value in values.items():  # the swept value wins over the model block
-                assign(data, key, value)
+                assign(data, key, value, f"sweep key {key}")
         try:
             config = load_config(data)
         except ConfigError as exc:
