@@ -241,3 +241,12 @@ def test_picard_baseline_reaches_the_newton_answer():
     picard = heap((12, 16), theta_deg=22.6, depth=W, solver={"strategy": "picard"})
     assert picard.converged and picard.iterations > 20 * newton.iterations
     assert picard.diagnostics["Q_star"] == pytest.approx(newton.diagnostics["Q_star"], rel=1e-6)
+
+
+@pytest.mark.slow
+def test_large_grid_beyond_int32_jacobian_keys_converges():
+    # 160 x 320 half-channel cells: the Jacobian's (row, column) keys pass 2^31
+    r = heap((320, 320), theta_deg=22.6, depth=W)
+    assert r.converged
+    coarse = heap((160, 160), theta_deg=22.6, depth=W)
+    assert abs(r.diagnostics["V_tilde"] / coarse.diagnostics["V_tilde"] - 1) < 1e-2

@@ -117,7 +117,9 @@ class FluxJacobian:
             which = np.repeat(np.arange(Dc.nnz), counts)
             first = np.cumsum(counts) - counts
             at = Gk.indptr[Dc.col][which] + np.arange(len(which)) - first[which]
-            triples.append((Dc.row[which], Gk.indices[at], Dc.col[which], Dc.data[which] * Gk.data[at]))
+            # int64: the (row, column) keys j * nc + i overflow int32 beyond about 46,000 cells
+            triples.append((Dc.row[which].astype(np.int64), Gk.indices[at].astype(np.int64), Dc.col[which],
+                            Dc.data[which] * Gk.data[at]))
         keys = np.concatenate([j * nc + i for i, j, _, _ in triples])  # column-major: CSC order
         pattern = np.unique(keys)
         self.indices = (pattern % nc).astype(np.int32)
