@@ -11,6 +11,7 @@ Strategies (``solver.strategy``):
 """
 from __future__ import annotations
 
+import math
 import time
 from typing import Literal
 
@@ -36,6 +37,7 @@ class FipyParams(StrictModel):
         None, description="regularisation scales before the target, in units of sqrt(g/d), decreasing; "
                           "default: 1e-1, 1e-3, 1e-5, ... above the target")
     line_search: bool = Field(True, description="backtracking line search in Newton")
+    progress: bool = Field(True, description="progress line on stderr (only when it is a terminal)")
     linearization: Literal["auto", "primal", "primal_dual"] = Field(
         "auto", description="Newton Jacobian: primal (exact), primal_dual (yield stress as a dual face "
                             "variable), auto = primal_dual for regularised yield-stress laws")
@@ -63,6 +65,7 @@ class FipySteady(Solver):
     def solve(self, problem: Problem, initial: np.ndarray | None = None) -> Result:
         from .newton import LINEAR_SOLVER as NEWTON_LU, PrimalDual, newton
         from .operators import Discretization
+        from ..progress import ProgressBar
         from .picard import LINEAR_SOLVER as PICARD_LU, picard
 
         p = self.params
@@ -86,8 +89,9 @@ class FipySteady(Solver):
                     raise ConfigError(f"solver.linearization: primal_dual needs a yield-stress law with a "
                                       f"regularisation; {law.name} is not one")
                 linearization = PrimalDual(disc)
-            u, rec = newton(disc, levels, u0, p.rtol, p.level_rtol, p.max_iterations or 200, p.line_search,
-                            linearization)
+            with ProgressBar(len(levels), label="rheoflow newton", enabled=None if p.progress else False) as bar:
+                u, rec = newton(disc, levels, u0, p.rtol, p.level_rtol, p.max_iterations or 200, p.line_search,
+                                linearization, progress=_reporter(bar, scales))
             linear_solver = NEWTON_LU
         else:
             u, rec = picard(disc, levels, u0, p.rtol, p.level_rtol, p.max_iterations or 20000)
@@ -111,6 +115,15 @@ class FipySteady(Solver):
         )
         result.wall_time_s = time.perf_counter() - start
         return result
+
+
+def _reporter(bar, scales):
+    """Progress of a continuation: level k of n, and within it the residual's way down, on a log scale."""
+    def report(k, n, r, tol, rec):
+        done = min(1.0, max(0.0, math.log10(max(r, 1e-300)) / math.log10(tol))) if tol < 1 else 1.0
+        eps = f"eps {scales[k]:.0e} sqrt(g/d), " if scales else ""
+        bar.update(k + done, f"level {k + 1}/{n} ({eps}iteration {rec.iterations}, residual {r:.1e})")
+    return report
 
 
 def _from_fipy_order(values: np.ndarray, shape):

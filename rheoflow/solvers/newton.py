@@ -60,10 +60,11 @@ def solve_lu(J, rhs):
 
 
 def newton(disc, levels, u, rtol, level_rtol, max_iterations, line_search=True,
-           linearization=None) -> tuple[np.ndarray, Record]:
+           linearization=None, progress=None) -> tuple[np.ndarray, Record]:
     """Solve on each rheology of ``levels`` in turn (the last is the target). ``linearization``
     (default: the exact primal Jacobian of ``disc``) supplies ``residual_and_jacobian(u, law)`` and
-    is told of every accepted step through ``accept(du, alpha)``, e.g. :class:`PrimalDual`."""
+    is told of every accepted step through ``accept(du, alpha)``, e.g. :class:`PrimalDual`.
+    ``progress(level, levels, residual, tolerance, record)`` is called after every iteration."""
     rec = Record()
     ref = reference_norm(disc, levels[0])
     linearize = linearization.residual_and_jacobian if linearization else disc.residual_and_jacobian
@@ -91,6 +92,8 @@ def newton(disc, levels, u, rtol, level_rtol, max_iterations, line_search=True,
             r, r_before = np.linalg.norm(R) / ref, r
             rec.iterations += 1
             rec.history.append(r)
+            if progress:
+                progress(k, len(levels), r, tol, rec)
             if r > tol and stalled_at_floor(rec, disc, u, law, ref, r, r_before):
                 break
     rec.converged = True
