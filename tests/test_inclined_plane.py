@@ -146,3 +146,11 @@ def test_every_regularisation_solves_bagnold_and_is_recorded(kind):
     assert rel_l2(r.u, bagnold(25.0, r.mesh["z"])) < 5e-5
     assert r.attrs["regularization_kind"] == kind
     assert r.attrs["regularization_eps_per_s"] == pytest.approx(1e-6 * math.sqrt(G / D))
+
+
+def test_picard_is_not_stopped_by_the_floor_estimate_while_it_still_converges():
+    # at 2000 cells the (pessimistic) round-off floor lies above rtol; Picard's linear convergence
+    # must carry on down to rtol rather than be mistaken for a stall
+    r = solve(25.0, 2000, solver={"strategy": "picard", "rtol": 1e-10})
+    assert r.attrs["residual_floor"] > 1e-10
+    assert r.converged and r.residual <= 1e-10

@@ -40,12 +40,13 @@ class Record:
     floor_limited: bool = False
 
 
-def stalled_at_floor(rec, disc, u, law, ref, r, r_before) -> bool:
-    """True when the residual ``r`` no longer falls (above half of ``r_before``) and lies beneath
-    the round-off floor of :meth:`Discretization.residual_floor`: the solution is as exact as the
-    arithmetic allows."""
+def stalled_at_floor(rec, disc, u, law, ref, r, r_before, reduction=0.5) -> bool:
+    """True when the residual ``r`` no longer falls (above ``reduction`` times ``r_before``: half for
+    Newton, whose steps square the residual; no decrease at all for a linearly converging Picard)
+    and lies beneath the round-off floor of :meth:`Discretization.residual_floor`: the solution is
+    as exact as the arithmetic allows."""
     rec.floor = disc.residual_floor(u, law) / ref
-    if r <= rec.floor and r > 0.5 * r_before:
+    if r <= rec.floor and r > reduction * r_before:
         rec.floor_limited = True
         return True
     return False

@@ -45,7 +45,7 @@ def picard(disc, levels, u, rtol, level_rtol, max_iterations) -> tuple[np.ndarra
             rec.iterations += 1
             rec.linear_solves += 1
             rec.history.append(r)
-            if r > tol and stalled_at_floor(rec, disc, u, law, ref, r, r_before):
+            if r > tol and stalled_at_floor(rec, disc, u, law, ref, r, r_before, reduction=1.0):
                 break
     rec.converged = True
     rec.floor = disc.residual_floor(u, levels[-1]) / ref
