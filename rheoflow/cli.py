@@ -107,7 +107,7 @@ def _validate(args) -> int:
 def _plot(args) -> int:
     from .plot import plot_result
 
-    print(f"wrote      {plot_result(args.result, args.output, args.overwrite)}")
+    print(f"wrote {plot_result(args.result, args.output, args.overwrite)}")
     return 0
 
 

@@ -163,7 +163,7 @@ def run_cli(args) -> int:
             for xv, yv in zip(c.data[x], c.data[y]):
                 print(f"{xv:16.6g} {yv:16.6g}")
     if args.output:
-        print(f"wrote      {write(cs, args.output, args.overwrite)}")
+        print(f"wrote {write(cs, args.output, args.overwrite)}")
     if args.figure:
-        print(f"wrote      {figure(cs, args.figure, variable)}")
+        print(f"wrote {figure(cs, args.figure, variable)}")
     return 0

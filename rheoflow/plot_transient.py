@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
         print("usage: python -m rheoflow.plot_transient RESULT.h5 FIGURE.png", file=sys.stderr)
         return 2
     try:
-        print(f"wrote      {plot_time_series(Result.load(argv[0]), argv[1])}")
+        print(f"wrote {plot_time_series(Result.load(argv[0]), argv[1])}")
     except ConfigError as exc:
         print(f"rheoflow: error: {exc}", file=sys.stderr)
         return exc.exit_code
