@@ -154,3 +154,12 @@ def test_picard_is_not_stopped_by_the_floor_estimate_while_it_still_converges():
     r = solve(25.0, 2000, solver={"strategy": "picard", "rtol": 1e-10})
     assert r.attrs["residual_floor"] > 1e-10
     assert r.converged and r.residual <= 1e-10
+
+
+@pytest.mark.parametrize("scale", [1e-4, 1e-6])
+def test_non_smooth_cap_converges_on_a_fine_grid(scale):
+    # the cap's kink makes |R| a poor merit function: a monotone line search crawled here for
+    # hundreds of steps; the non-monotone one must converge in a few tens
+    r = solve(25.0, 1600, rheology={"model": "bingham", "regularization": {"kind": "cap", "scale": scale}})
+    assert r.converged and r.iterations <= 60
+    assert r.diagnostics["l2_error"] < 5e-5

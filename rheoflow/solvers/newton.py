@@ -5,8 +5,12 @@ in units of sqrt(g/d)), solve ``R(u; eps_k) = 0`` from the previous level's answ
 
     J(u) du = -R(u),    u <- u + alpha du,
 
-with ``alpha`` halved until the Armijo condition ``|R(u + alpha du)| <= (1 - 1e-4 alpha) |R(u)|``
-holds (Dennis & Schnabel, Numerical Methods for Unconstrained Optimization, 1983, sect. 6.3).
+with ``alpha`` halved until the Armijo condition ``|R(u + alpha du)| <= (1 - 1e-4 alpha) |R|_ref``
+holds (Dennis & Schnabel, Numerical Methods for Unconstrained Optimization, 1983, sect. 6.3), where
+``|R|_ref`` is the largest of the last ``MEMORY`` residuals: the non-monotone rule of Grippo,
+Lampariello & Lucidi (SIAM J. Numer. Anal. 23, 707 (1986)). Across the kink of a non-smooth
+regularisation (the cap) the residual norm must rise for a step or two on the way down; a monotone
+rule crawled there for hundreds of steps (Bingham film, 1600 cells: 200+ against 40).
 Intermediate levels stop at a loose tolerance; the last at ``rtol``. Convergence is measured by the
 relative residual ``|R|_2 / |R_ref|_2``, ``R_ref`` the residual of ``u = 0`` (the driving forces).
 Where ``rtol`` lies below the round-off floor of the residual (a moving rigid plug), an iteration
@@ -24,6 +28,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 PERMC_SPEC = "MMD_AT_PLUS_A"
+MEMORY = 8  # residuals the non-monotone line search compares against
 LINEAR_SOLVER = f"scipy.sparse.linalg.splu (SuperLU, permc_spec={PERMC_SPEC})"
 
 
@@ -73,6 +78,7 @@ def newton(disc, levels, u, rtol, level_rtol, max_iterations, line_search=True,
         tol = rtol if k == len(levels) - 1 else max(rtol, level_rtol)
         R, J = linearize(u, law)
         r = np.linalg.norm(R) / ref
+        recent = [r]
         while r > tol:
             if rec.iterations >= max_iterations:
                 rec.message = f"no convergence in {max_iterations} Newton iterations (residual {r:.2e})"
@@ -80,10 +86,11 @@ def newton(disc, levels, u, rtol, level_rtol, max_iterations, line_search=True,
             du = solve_lu(J, -R)
             rec.linear_solves += 1
             alpha = 1.0
+            r_merit = max(recent[-MEMORY:])  # non-monotone reference (Grippo et al. 1986)
             while True:
                 trial = u + alpha * du
                 r_trial = np.linalg.norm(disc.residual(trial, law)) / ref
-                if not line_search or r_trial <= (1 - 1e-4 * alpha) * r or alpha < 1e-6:
+                if not line_search or r_trial <= (1 - 1e-4 * alpha) * r_merit or alpha < 1e-6:
                     break
                 alpha *= 0.5
             u = trial
@@ -91,6 +98,7 @@ def newton(disc, levels, u, rtol, level_rtol, max_iterations, line_search=True,
                 linearization.accept(du, alpha)
             R, J = linearize(u, law)
             r, r_before = np.linalg.norm(R) / ref, r
+            recent.append(r)
             rec.iterations += 1
             rec.history.append(r)
             if progress:
