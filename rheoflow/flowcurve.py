@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConfigError
+from .figures import pyplot, save
 
 COLUMNS = {"inertial_number": "1", "shear_rate": "1/s", "shear_stress": "Pa", "friction": "1"}
 
@@ -121,13 +122,7 @@ def write(curves_: list[Curve], path: str | Path, overwrite: bool = False) -> Pa
 
 def figure(curves_: list[Curve], path: str | Path, variable: str) -> Path:
     """mu against I (log I), as in Fig. 1 of the paper, or tau against |gd| (log-log)."""
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise ConfigError("flowcurve --figure needs matplotlib: pip install 'rheoflow[plot]'") from None
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 4.0), constrained_layout=True)
     for c in curves_:
         if variable == "inertial_number":
@@ -140,11 +135,7 @@ def figure(curves_: list[Curve], path: str | Path, variable: str) -> Path:
         ax.set(xlabel=r"shear rate $|\dot\gamma|$ [1/s]", ylabel=r"shear stress $\tau$ [Pa]")
     ax.set_title(f"steady simple shear, P = {curves_[0].pressure:g} Pa", fontsize="medium")
     ax.legend(fontsize="small")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150)
-    plt.close(fig)
-    return path
+    return save(fig, path, dpi=150)
 
 
 def run_cli(args) -> int:

@@ -15,17 +15,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .errors import ConfigError
-
-
-def _pyplot():
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise ConfigError("plotting needs matplotlib: pip install 'rheoflow[plot]'") from None
-    return plt
+from .figures import pyplot, save
 
 
 def is_transient(result) -> bool:
@@ -48,7 +38,7 @@ def draw_transient(result, path):
 
 def draw_cross_section(result, path):
     """Velocity field with the yield surface, V_surf(y) and h(y) (paper Figs. 3-4)."""
-    plt = _pyplot()
+    plt = pyplot()
     d, prof, f = result.diagnostics, result.profiles, result.fields
     d_grain = result.config.get("material", {}).get("d", 1.0)
     y, z = result.mesh["y"] / d_grain, result.mesh["z"] / d_grain
@@ -72,13 +62,12 @@ def draw_cross_section(result, path):
     ax.plot(prof["y"] / d_grain, prof["flowing_thickness_profile"] / d_grain, "k-")
     ax.set(xlabel="y / d", ylabel="h / d", title="flowing-layer thickness (stress criterion)")
     ax.set_ylim(bottom=0)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save(fig, path)
     return Path(path)
 
 
 def draw_profile(result, path):
-    plt = _pyplot()
+    plt = pyplot()
     z = result.mesh[next(iter(result.mesh))]
     fig, ax = plt.subplots(figsize=(5, 4), constrained_layout=True)
     ax.plot(result.u, z, "k-", label="computed")
@@ -86,8 +75,7 @@ def draw_profile(result, path):
         ax.plot(result.profiles["u_exact"], z, "r--", label="exact")
     ax.set(xlabel="u [m/s]", ylabel=f"{next(iter(result.mesh))} [m]", title=result.attrs.get("geometry", ""))
     ax.legend()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save(fig, path)
     return Path(path)
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ConfigError
+from .figures import pyplot, save
 
 
 def has_time_series(result) -> bool:
@@ -25,13 +26,7 @@ def plot_time_series(result, path: str | Path) -> Path:
     """Write the figure of ``result`` (a transient :class:`~rheoflow.result.Result`) to ``path``."""
     if not has_time_series(result):
         raise ConfigError("this result has no time series (/time): run it with solver.backend: fipy_transient")
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        raise ConfigError("plotting needs matplotlib: pip install 'rheoflow[plot]'") from None
+    plt = pyplot()
     series, snaps = result.time, result.snapshots
     profiles = "u" in snaps and np.ndim(snaps["u"]) == 2 and len(result.mesh) == 1
     fig, axes = plt.subplots(1, 3 if profiles else 2, figsize=(13 if profiles else 9, 3.8), constrained_layout=True)
@@ -55,11 +50,7 @@ def plot_time_series(result, path: str | Path) -> Path:
         ax.plot(result.u, z, "k--", lw=1, label=f"final, t = {t[-1]:.3g} s")
         ax.set(xlabel="u [m/s]", ylabel=f"{name} [m]", title="velocity profiles")
         ax.legend(fontsize="small")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return path
+    return save(fig, path, dpi=130)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,6 +17,7 @@ from ..config import load_config
 from ..study.runner import run_case
 from ..study.sweep import merge
 from .scenes import REG_KINDS, Scene
+from ..figures import pyplot, save
 
 SCALES = [1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
 STATIC_KEYS = {"theta_deg", "tan_theta", "depth", "width", "notes"}  # inputs echoed as diagnostics, not results
@@ -94,12 +95,9 @@ def table(rows: list[dict], kind: str) -> str:
 
 
 def plot(path: Path, scene: Scene, rows: list[dict]) -> Path | None:
-    try:
-        import matplotlib
-    except ImportError:
+    plt = pyplot(required=False)
+    if plt is None:
         return None
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     kinds = list(dict.fromkeys(r["kind"] for r in rows if r["diagnostic"]))
     fig, axes = plt.subplots(1, max(len(kinds), 1), figsize=(4.3 * max(len(kinds), 1), 3.6), squeeze=False)
@@ -118,9 +116,7 @@ def plot(path: Path, scene: Scene, rows: list[dict]) -> Path | None:
             ax.legend(fontsize=6)
     fig.suptitle(f"regularisation sensitivity: {scene.title}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path, dpi=110)
 
 
 def _number(v) -> bool:

@@ -25,6 +25,7 @@ from ..study.runner import result_row, run_case
 from ..study.schema import StudySchema
 from ..study.sweep import expand
 from .scenes import Scene
+from ..figures import pyplot, save
 
 COLUMNS = ["scene", "line", "cells", "strategy", "regularization", "scale", "status", "converged", "iterations",
            "linear_solves", "wall_time_s", "peak_memory_mb", "err_u_l2", "err_flow_rate", "err_surface_velocity",
@@ -127,12 +128,9 @@ def write_csv(path: Path, rows: list[dict]) -> Path:
 
 
 def plot(path: Path, scene: Scene, rows: list[dict]) -> Path | None:
-    try:
-        import matplotlib
-    except ImportError:
+    plt = pyplot(required=False)
+    if plt is None:
         return None
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     metrics = [m for m in ("err_u_l2", "err_flow_rate", "err_surface_velocity")
                if any(_finite(r.get(m)) for r in rows)]
@@ -154,9 +152,7 @@ def plot(path: Path, scene: Scene, rows: list[dict]) -> Path | None:
     axes[0][0].legend(fontsize=6)
     fig.suptitle(f"work-precision: {scene.title} (x: not converged)", fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path, dpi=110)
 
 
 def _finite(v) -> bool:

@@ -17,18 +17,16 @@ import numpy as np
 
 from ..errors import ConfigError
 from .summary import flatten
+from ..figures import pyplot, save
 
 
 def write_plots(study, out: Path, rows: list[dict]) -> list[Path]:
-    try:
-        import matplotlib
-    except ImportError:
+    plt = pyplot(required=False)
+    if plt is None:
         import warnings
 
         warnings.warn("comparison plots need matplotlib: pip install 'rheoflow[plot]'", stacklevel=2)
         return []
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     written = []
     for k, plot in enumerate(study.schema.plots):
@@ -43,9 +41,7 @@ def write_plots(study, out: Path, rows: list[dict]) -> list[Path]:
         fig.suptitle(f"{study.name}{': ' + study.schema.description if study.schema.description else ''}",
                      fontsize=9)
         path = out / f"{plot.name or re.sub(r'[^A-Za-z0-9_.-]+', '_', default)}.png"
-        fig.savefig(path, dpi=110, bbox_inches="tight")
-        plt.close(fig)
-        written.append(path)
+        written.append(save(fig, path, dpi=110, bbox_inches="tight"))
     return written
 
 
