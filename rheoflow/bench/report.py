@@ -14,6 +14,7 @@ from pathlib import Path
 
 from . import sensitivity, throughput, work_precision
 from .scenes import REG_KINDS, scenes
+from .tables import write_csv
 
 def main(args) -> int:
     from ..errors import ConfigError
@@ -40,14 +41,14 @@ def main(args) -> int:
             continue
         print(f"bench: work-precision {scene.name}", file=sys.stderr)
         rows = work_precision.run_scene(scene)
-        work_precision.write_csv(folder / f"work_precision_{scene.name}.csv", rows)
+        write_csv(folder / f"work_precision_{scene.name}.csv", rows, work_precision.COLUMNS)
         png = work_precision.plot(folder / f"work_precision_{scene.name}.png", scene, rows)
         parts.append(_work_section(scene, rows, png, report.parent))
         if scene.sensitivity is not None:
             print(f"bench: sensitivity {scene.name}", file=sys.stderr)
             kinds = REG_KINDS[:1] if args.quick else REG_KINDS
             srows = sensitivity.run_sensitivity(scene, kinds=kinds)
-            sensitivity.write_csv(folder / f"sensitivity_{scene.name}.csv", srows)
+            write_csv(folder / f"sensitivity_{scene.name}.csv", srows, sensitivity.COLUMNS)
             png = sensitivity.plot(folder / f"sensitivity_{scene.name}.png", scene, srows)
             parts.append(_sensitivity_section(scene, srows, kinds, png, report.parent))
     if not args.no_throughput:

@@ -9,7 +9,6 @@ move by O(eps) and settle; one that does not settle is dominated by the regulari
 """
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
@@ -18,6 +17,8 @@ from ..study.runner import run_case
 from ..study.sweep import merge
 from .scenes import REG_KINDS, Scene
 from ..figures import pyplot, save
+
+COLUMNS = ["scene", "kind", "scale", "converged", "diagnostic", "value", "rel_change", "reference_scale", "error"]
 
 SCALES = [1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8]
 STATIC_KEYS = {"theta_deg", "tan_theta", "depth", "width", "notes"}  # inputs echoed as diagnostics, not results
@@ -58,16 +59,6 @@ def run_sensitivity(scene: Scene, scales=SCALES, kinds=REG_KINDS) -> list[dict]:
                              "reference_scale": eps_min,
                              "error": error or ("" if ok else result.attrs.get("message", ""))})
     return rows
-
-
-def write_csv(path: Path, rows: list[dict]) -> Path:
-    cols = ["scene", "kind", "scale", "converged", "diagnostic", "value", "rel_change", "reference_scale", "error"]
-    with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
-    return path
 
 
 def table(rows: list[dict], kind: str) -> str:

@@ -10,7 +10,6 @@ log-log, one line per strategy (and regularisation), the points of a line being 
 """
 from __future__ import annotations
 
-import csv
 import math
 import tracemalloc
 from pathlib import Path
@@ -116,15 +115,6 @@ def _reference(scene, cases):
     if "result" not in outcome or not outcome["result"].converged:
         raise ConfigError(f"bench {scene.name}: the reference run failed: {outcome.get('error', 'not converged')}")
     return outcome["result"]
-
-
-def write_csv(path: Path, rows: list[dict]) -> Path:
-    with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=COLUMNS, extrasaction="ignore")
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
-    return path
 
 
 def plot(path: Path, scene: Scene, rows: list[dict]) -> Path | None:
