@@ -31,8 +31,3 @@ class Material(StrictModel):
     def shear_rate_scale(self) -> float:
         """Natural shear rate sqrt(g/d) [1/s]."""
         return math.sqrt(G / self.d)
-
-    @property
-    def velocity_scale(self) -> float:
-        """Natural velocity sqrt(g d) [m/s]."""
-        return math.sqrt(G * self.d)

@@ -91,10 +91,6 @@ class Problem:
         grids = np.meshgrid(*(a.centres for a in self.axes), indexing="ij")
         return {a.name: g for a, g in zip(self.axes, grids)}
 
-    def cell_volumes(self) -> np.ndarray:
-        grids = np.meshgrid(*(a.widths for a in self.axes), indexing="ij")
-        return np.prod(grids, axis=0)
-
 
 class Geometry(ABC):
     """A scene. Subclasses set ``Params`` and implement :meth:`problem` and :meth:`diagnostics`."""

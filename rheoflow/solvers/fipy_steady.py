@@ -84,10 +84,11 @@ class FipySteady(Solver):
         if p.strategy == "newton":
             # yield-stress flows converge in about half the steps with the primal-dual Jacobian (heap
             # 36 x 80: 51 -> 35 linear solves; Bingham film: 50 -> 25; static incline: 40 -> 24)
-            if p.linearization == "primal_dual" or (p.linearization == "auto" and PrimalDual.applies(problem)):
-                if not PrimalDual.applies(problem):
-                    raise ConfigError(f"solver.linearization: primal_dual needs a yield-stress law with a "
-                                      f"regularisation; {law.name} is not one")
+            applies = PrimalDual.applies(problem)
+            if p.linearization == "primal_dual" and not applies:
+                raise ConfigError(f"solver.linearization: primal_dual needs a yield-stress law with a "
+                                  f"regularisation; {law.name} is not one")
+            if applies and p.linearization != "primal":
                 linearization = PrimalDual(disc)
             with ProgressBar(len(levels), label="rheoflow newton", enabled=None if p.progress else False) as bar:
                 u, rec = newton(disc, levels, u0, p.rtol, p.level_rtol, p.max_iterations or 200, p.line_search,

@@ -53,8 +53,6 @@ class Discretization:
     gc_wall: np.ndarray
     dirichlet: np.ndarray  # face mask
     wall_value: np.ndarray  # u on Dirichlet faces
-    Fv: sp.csr_matrix  # (n_faces, n_cells): face values
-    fv_wall: np.ndarray
     Gn: sp.csr_matrix  # (n_faces, n_cells): normal face gradient
     gn_wall: np.ndarray
 
@@ -149,7 +147,7 @@ class Discretization:
                    np.asarray(problem.pressure(coords_f), float) * np.ones(nf),
                    np.asarray(problem.pressure(coords_c), float) * np.ones(nc),
                    problem.body_force * vol + D @ (area * traction),
-                   Gc, gc_wall, dirichlet, value, Fv, fv_wall, Gn, gn_wall)
+                   Gc, gc_wall, dirichlet, value, Gn, gn_wall)
 
     @property
     def dim(self) -> int:
@@ -190,13 +188,6 @@ class Discretization:
         M = sp.hstack([sp.diags(self.areas * eta * self.normals[k] + coef * g[k]) for k in range(self.dim)])
         J = self.D @ (M.tocsr() @ self.G)
         return self.D @ flux + self.force, J.tocsc()
-
-    def face_values(self, u):
-        """u on every face (walls: their velocity; zero-flux faces: the adjacent cell)."""
-        return self.Fv @ u + self.fv_wall
-
-    def normal_gradient(self, u):
-        return self.Gn @ u + self.gn_wall
 
     def residual_floor(self, u, rheology) -> float:
         """|R|_2 that round-off alone can produce at ``u``: each face flux carries the error of its
