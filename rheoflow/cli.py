@@ -1,20 +1,44 @@
-"""``rheoflow`` command line: run, validate, list.
+"""``rheoflow`` command line: run, validate, list, plot, flowcurve, study, bench.
 
 Exit codes are those of :mod:`rheoflow.errors` (0 ok, 1 internal error, 2 bad input, 3 no steady
-solution, 4 not converged). Errors print one line each; ``--debug`` shows the traceback.
-Only argparse is imported up front so that ``--help`` answers at once.
+solution, 4 not converged). Errors print one line each; ``--debug`` (before or after the verb) also
+prints the traceback, and keeps the exit code. Only argparse is imported up front so that ``--help``
+answers at once. ``python -m rheoflow`` is the same command.
+
+Outputs follow one policy, :func:`check_output`, checked before any work: an existing file is
+replaced only with ``--overwrite``, and a folder, a file where a folder should be, or a folder that
+cannot be written is refused.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
+
+
+class _Version(argparse.Action):
+    """``--version``: the installed distribution's version, looked up only when asked."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            found = version("rheoflow")
+        except PackageNotFoundError:
+            found = "0+unknown"
+        print(f"rheoflow {found}")
+        parser.exit()
 
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="rheoflow", description="Continuum models of dense granular and "
                                 "visco-plastic flows: pluggable rheologies, YAML in, HDF5 out.")
-    p.add_argument("--debug", action="store_true", help="show tracebacks")
+    p.add_argument("--version", action=_Version, help="print rheoflow's version and exit")
+    p.add_argument("--debug", action="store_true", help="also print the traceback of an error")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def config_args(q):
@@ -34,7 +58,8 @@ def _parser() -> argparse.ArgumentParser:
     fc.add_argument("configs", nargs="*", help="YAML configs whose material and rheology to use")
     fc.add_argument("--law", dest="laws", action="append", default=[], help="a registered law with its "
                     "defaults (repeatable; mu_i if nothing is given)")
-    fc.add_argument("--all", action="store_true", help="every registered law")
+    fc.add_argument("--all", action="store_true", help="every registered law (one that fails to load is "
+                                                       "skipped with a warning)")
     fc.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                     help="override a config key (material.* also applies to --law)")
     fc.add_argument("--variable", choices=["inertial_number", "shear_rate"], default="inertial_number")
@@ -44,7 +69,7 @@ def _parser() -> argparse.ArgumentParser:
     fc.add_argument("--pressure", type=float, default=100.0, help="confining pressure [Pa] (default 100)")
     fc.add_argument("-o", "--output", help="table: .h5/.hdf5 or .csv (without -o or --figure: print it)")
     fc.add_argument("--figure", help="figure file (.png, .pdf, .svg), e.g. mu(I) as in the paper's Fig. 1")
-    fc.add_argument("--overwrite", action="store_true", help="replace an existing table")
+    fc.add_argument("--overwrite", action="store_true", help="replace an existing table or figure")
     pl = sub.add_parser("plot", help="draw a result: heap cross-section and surface profiles, 1-D profile, "
                                      "or time series (needs matplotlib)")
     pl.add_argument("result", help="HDF5 result file")
@@ -54,6 +79,9 @@ def _parser() -> argparse.ArgumentParser:
     add_study(sub)
     from .bench.cli import add_parser as add_bench
     add_bench(sub)
+    for verb in sub.choices.values():  # `rheoflow run --debug x.yaml` as well as `rheoflow --debug run`
+        verb.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                          help="also print the traceback of an error")
     return p
 
 
@@ -65,29 +93,120 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("rheoflow: interrupted", file=sys.stderr)
         return 130
-    except Exception as exc:  # every error a user can act on is a RheoflowError
-        from .errors import RheoflowError
+    except (Exception, SystemExit) as exc:  # every error a user can act on is a RheoflowError
+        return _report(exc, args.debug)
 
-        if args.debug:
-            raise
-        if isinstance(exc, RheoflowError):
-            for line in str(exc).splitlines() or [type(exc).__name__]:
-                print(f"rheoflow: error: {line}", file=sys.stderr)
-            return exc.exit_code
-        print(f"rheoflow: internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback)",
-              file=sys.stderr)
-        return 1
 
+def _report(exc: BaseException, debug: bool) -> int:
+    """Print ``exc`` as one line per message line (after its traceback with ``--debug``); its exit code."""
+    from .errors import RheoflowError
+
+    if debug:
+        import traceback
+
+        traceback.print_exception(exc, file=sys.stderr)
+    if isinstance(exc, RheoflowError):
+        for line in str(exc).splitlines() or [type(exc).__name__]:
+            print(f"rheoflow: error: {line}", file=sys.stderr)
+        return exc.exit_code
+    what = f"SystemExit({exc.code!r}) (a component called sys.exit)" if isinstance(exc, SystemExit) \
+        else f"{type(exc).__name__}: {exc}"
+    hint = "" if debug else " (rerun with --debug for the traceback)"
+    print(f"rheoflow: internal error: {what}{hint}", file=sys.stderr)
+    return 1
+
+
+# -- outputs ---------------------------------------------------------------------------------------
+
+def check_output(path: str | os.PathLike, overwrite: bool = False, option: str = "-o") -> Path:
+    """Refuse, before any work, an output file that cannot be written: an existing file without
+    ``overwrite``, a folder (with or without it), a path under a file, a folder that is not writable.
+    ``option`` names the command-line option that chose the path. Missing folders are made later."""
+    from .errors import ConfigError
+
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise ConfigError(f"output {path} is a folder; give a file path ({option})")
+        if path.exists() and not overwrite:
+            raise ConfigError(f"output {path} exists; choose another path ({option}) or pass --overwrite")
+        _check_folder(path, path.parent)
+    except OSError as exc:  # e.g. a folder on the way that cannot be searched
+        raise ConfigError(f"output {path}: cannot check it: {exc.strerror or exc}") from None
+    return path
+
+
+def check_output_folder(path: str | os.PathLike, option: str = "-o") -> Path:
+    """Refuse, before any work, an output folder that is a file, lies under a file, or cannot be
+    written (an existing folder is fine: its contents are added to)."""
+    from .errors import ConfigError
+
+    path = Path(path)
+    try:
+        if path.exists() and not path.is_dir():
+            raise ConfigError(f"output folder {path} is a file; give a folder ({option})")
+        _check_folder(path, path)
+    except OSError as exc:
+        raise ConfigError(f"output {path}: cannot check it: {exc.strerror or exc}") from None
+    return path
+
+
+def _check_folder(path: Path, folder: Path) -> None:
+    """``folder`` (made as needed) must lie under a writable folder, not under a file."""
+    from .errors import ConfigError
+
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ConfigError(f"output {path}: {existing} is a file, not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ConfigError(f"output {path}: the folder {existing} is not writable")
+
+
+# -- config files ----------------------------------------------------------------------------------
+
+def file_kind(data: dict) -> str | None:
+    """``"study"`` or ``"run"`` for a mapping with only one kind's own keys, else None."""
+    from .config import RunSchema
+    from .study.schema import StudySchema
+
+    keys = set(data)
+    run_only = set(RunSchema.model_fields) - set(StudySchema.model_fields)
+    study_only = set(StudySchema.model_fields) - set(RunSchema.model_fields) - {"name", "description"}
+    if keys & study_only and not keys & run_only:
+        return "study"
+    if keys & run_only and not keys & study_only:
+        return "run"
+    return None
+
+
+def _refuse_study_file(path) -> None:
+    from .config import read_yaml
+    from .errors import ConfigError
+
+    if file_kind(read_yaml(path)) == "study":
+        raise ConfigError(f"{path} is a study file: use rheoflow study {path}")
+
+
+def _load_run_config(args):
+    from .config import load_config
+
+    if args.config:
+        _refuse_study_file(args.config)
+    return load_config(args.config, args.overrides)
+
+
+# -- verbs -----------------------------------------------------------------------------------------
 
 def _run(args) -> int:
-    from .api import run
-    from .config import load_config
-    from .errors import ConfigError, NotConvergedError
+    from .errors import NotConvergedError
 
-    cfg = load_config(args.config, args.overrides)
+    cfg = _load_run_config(args)
     out = Path(args.output or cfg.output.path or (Path(args.config).stem if args.config else "rheoflow") + ".h5")
-    if out.exists() and not args.overwrite:
-        raise ConfigError(f"output {out} exists; choose another path (-o) or pass --overwrite")
+    check_output(out, args.overwrite)  # before anything is solved
+    from .api import run
+
     result = run(cfg)
     result.save(out, overwrite=args.overwrite)
     print(result.summary())
@@ -98,23 +217,50 @@ def _run(args) -> int:
 
 
 def _validate(args) -> int:
-    from .config import load_config
-
-    print(load_config(args.config, args.overrides).to_yaml(), end="")
+    print(_load_run_config(args).to_yaml(), end="")
     return 0
 
 
 def _plot(args) -> int:
     from .plot import plot_result
 
-    print(f"wrote {plot_result(args.result, args.output, args.overwrite)}")
+    output = Path(args.output) if args.output else Path(args.result).with_suffix(".png")
+    if Path(args.result).is_file():  # else plot_result says the result is missing
+        check_output(output, args.overwrite)
+    print(f"wrote {plot_result(args.result, output, args.overwrite)}")
     return 0
 
 
 def _flowcurve(args) -> int:
     from .flowcurve import run_cli
 
+    for path in args.configs:
+        _refuse_study_file(path)
+    if args.all:
+        args.laws, args.all = _loadable_laws(args.laws, [o for o in args.overrides if o.startswith("material.")]), False
     return run_cli(args)
+
+
+def _loadable_laws(laws: list[str], material: list[str]) -> list[str]:
+    """``flowcurve --all``: the laws named, then every registered law that builds with its defaults; a
+    law that does not (a broken plugin) is skipped with one warning line on stderr naming it."""
+    from .config import load_config
+    from .registry import rheologies
+
+    load_config({}, material)  # a bad --set material.* is an error, not a reason to skip every law
+    usable = list(laws)
+    for name in rheologies.names():
+        if name in usable:
+            continue
+        try:
+            rheologies.get(name)  # a broken plugin's own message, not under rheology.model
+            load_config({"rheology": {"model": name}}, material).build_rheology()
+        except Exception as exc:
+            reason = "; ".join(str(exc).splitlines()) or type(exc).__name__
+            print(f"rheoflow: warning: flowcurve --all: skipping {name}: {reason}", file=sys.stderr)
+            continue
+        usable.append(name)
+    return usable
 
 
 def _bench(args) -> int:
@@ -132,14 +278,19 @@ def _study(args) -> int:
 def _list(args) -> int:
     from .registry import REGISTRIES
 
+    broken = []
     for kind, reg in REGISTRIES.items():
         print(f"{kind}:")
         for entry in reg.entries():
             try:
-                doc = (reg.get(entry.name).__doc__ or "").strip().splitlines()[0]
-            except Exception as exc:
+                lines = (reg.get(entry.name).__doc__ or "").strip().splitlines()
+                doc = lines[0] if lines else ""
+            except Exception as exc:  # a PluginError; listed, and the others still are
+                broken.append(f"{kind} {entry.name}")
                 doc = f"FAILED TO LOAD: {exc}"
             print(f"  {entry.name:<18} {entry.package:<24} {doc}")
+    if broken:
+        print(f"rheoflow: warning: {len(broken)} component(s) failed to load: {', '.join(broken)}", file=sys.stderr)
     return 0
 
 

@@ -8,9 +8,12 @@ and it validates again to itself.
 """
 from __future__ import annotations
 
+import difflib
+from collections import abc
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from types import UnionType
+from typing import Annotated, Any, Mapping, Union, get_args, get_origin
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -108,22 +111,172 @@ class RunConfig:
 
 # -- reading -------------------------------------------------------------------------------------
 
+MAX_YAML_ALIASES = 1000
+"""A config or study file uses at most this many aliases (``*name``)."""
+MAX_YAML_NODES = 100_000
+"""Those aliases expand to at most this many nodes (a billion-laughs file is refused at once)."""
+MAX_YAML_DEPTH = 100
+"""Collections nest at most this deep (a config is four levels deep)."""
+
+
+class YamlRefused(ValueError):
+    """A YAML text refused while it is composed (the message does not name the file)."""
+
+
+class GuardedLoader(yaml.SafeLoader):
+    """``yaml.safe_load`` semantics (no Python tags) with bounds on what a text can make rheoflow do:
+    at most :data:`MAX_YAML_ALIASES` aliases expanding to at most :data:`MAX_YAML_NODES` nodes, no
+    alias inside its own anchor, nesting at most :data:`MAX_YAML_DEPTH` deep, and no key twice in one
+    mapping (plain YAML keeps the last value silently). Merge keys (``<<: *base``) work as usual."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self._aliases = 0
+        self._where: list[tuple] = []  # (key or index, is a collection) of each node being composed
+
+    def compose_document(self):
+        node = super().compose_document()
+        if self._aliases:
+            size = _expanded_size(node, MAX_YAML_NODES)
+            if size is None:
+                raise YamlRefused("a YAML alias refers to a node that contains it (recursive alias); refused")
+            if size > MAX_YAML_NODES:
+                raise YamlRefused(f"YAML aliases expand to more than {MAX_YAML_NODES} nodes "
+                                  f"({self._aliases} aliases; an alias bomb?); refused")
+        return node
+
+    def compose_node(self, parent, index):
+        event = self.peek_event()
+        if isinstance(event, yaml.AliasEvent):
+            self._aliases += 1
+            if self._aliases > MAX_YAML_ALIASES:
+                raise YamlRefused(f"more than {MAX_YAML_ALIASES} YAML aliases (line {event.start_mark.line + 1}; "
+                                  "an alias bomb?); refused")
+            return super().compose_node(parent, index)
+        collection = isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent))
+        if collection and sum(c for _, c in self._where) >= MAX_YAML_DEPTH:
+            raise YamlRefused(f"YAML nesting deeper than {MAX_YAML_DEPTH} levels at line "
+                              f"{event.start_mark.line + 1}; refused")
+        # a mapping value is composed with its key node as index, a list item with its position
+        self._where.append((index.value if isinstance(index, yaml.ScalarNode) else index, collection))
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self._where.pop()
+
+    def compose_mapping_node(self, anchor):
+        node = super().compose_mapping_node(anchor)
+        first: dict = {}
+        for key_node, _ in node.value:
+            if not isinstance(key_node, yaml.ScalarNode) or key_node.tag == "tag:yaml.org,2002:merge":
+                continue
+            try:
+                key = self.construct_object(key_node)  # `1` and `0x1` are one key, as in the result
+            except yaml.YAMLError:  # a key only the mapping's constructor understands (`=`)
+                key = (key_node.tag, key_node.value)
+            try:
+                seen = first.setdefault(key, key_node)
+            except TypeError:  # unhashable: the constructor reports it
+                continue
+            if seen is not key_node:
+                where = ".".join(str(p) for p, _ in self._where if p is not None)
+                where = f"{where}.{key_node.value}" if where else key_node.value
+                raise YamlRefused(f"{where}: duplicate key at line {key_node.start_mark.line + 1} (first at "
+                                  f"line {seen.start_mark.line + 1}); keep one")
+        return node
+
+
+def _expanded_size(root, bound: int) -> int | None:
+    """Nodes under ``root`` with every alias followed (at most ``bound + 1``: counting stops there),
+    or None if a node contains itself. Iterative: shared nodes are counted once each, not expanded."""
+    size: dict[int, int] = {}
+    entered: set[int] = set()
+    stack = [(root, False)]
+    while stack:
+        node, leaving = stack.pop()
+        key = id(node)
+        children = node.value if isinstance(node, yaml.SequenceNode) else \
+            [n for pair in node.value for n in pair] if isinstance(node, yaml.MappingNode) else []
+        if leaving:
+            size[key] = min(bound + 1, 1 + sum(size[id(c)] for c in children))
+            continue
+        if key in size:
+            continue
+        if key in entered:  # entered and not left: an ancestor of itself
+            return None
+        entered.add(key)
+        stack.append((node, True))
+        stack.extend((c, False) for c in children if id(c) not in size)
+    return size[id(root)]
+
+
+def load_yaml_text(text: str):
+    """One YAML document, read as :func:`yaml.safe_load` does within :class:`GuardedLoader`'s bounds.
+    Raises :class:`YamlRefused` or :class:`yaml.YAMLError`."""
+    loader = GuardedLoader(text)
+    try:
+        return loader.get_single_data()
+    except RecursionError:
+        raise YamlRefused("YAML nested too deeply; refused") from None
+    finally:
+        loader.dispose()
+
+
 def read_yaml(path: str | Path) -> dict:
+    """A config or study file as a mapping; every problem is one :class:`ConfigError` line (exit 2)."""
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"config file {path} not found")
+        raise ConfigError(f"config file {path} not found" if not path.exists() else
+                          f"config file {path} is not a file")
     try:
-        data = yaml.safe_load(path.read_text())
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read it: {exc.strerror or exc}") from None
+    text = _decode(path, raw)
+    try:
+        data = load_yaml_text(text)
+    except YamlRefused as exc:
+        raise ConfigError(f"{path}: {exc}") from None
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-        raise ConfigError(f"{path}: malformed YAML{where}: {problem}") from None
+        raise ConfigError(f"{path}: malformed YAML{_yaml_where(exc, text)}: {_yaml_problem(exc)}") from None
     if data is None:
         return {}
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: the top level must be a mapping of sections, got {type(data).__name__}")
     return data
+
+
+def _decode(path: Path, raw: bytes) -> str:
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):  # UTF-16 with its byte-order mark, which YAML allows
+        try:
+            return raw.decode("utf-16")
+        except UnicodeDecodeError:
+            pass
+    if b"\x00" in raw:
+        raise ConfigError(f"{path}: not a YAML text file (it holds NUL bytes: a binary file?)")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[:exc.start].count(b"\n") + 1
+        raise ConfigError(f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at line {line}); "
+                          "save it as UTF-8") from None
+
+
+def _yaml_where(exc: yaml.YAMLError, text: str) -> str:
+    mark = getattr(exc, "problem_mark", None)
+    if mark is not None:
+        return f" at line {mark.line + 1}, column {mark.column + 1}"
+    position = getattr(exc, "position", None)  # a ReaderError: an unprintable character
+    if isinstance(position, int):
+        return f" at line {text.count(chr(10), 0, position) + 1}"
+    return ""
+
+
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    if isinstance(exc, yaml.reader.ReaderError):
+        return f"unacceptable character #x{exc.character:04x}: {exc.reason}" \
+            if isinstance(exc.character, int) else str(exc.reason)
+    return getattr(exc, "problem", None) or str(exc).splitlines()[0]
 
 
 def apply_overrides(data: dict, overrides: list[str] | None) -> dict:
@@ -134,7 +287,9 @@ def apply_overrides(data: dict, overrides: list[str] | None) -> dict:
         if not sep or not key.strip():
             raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. geometry.theta_deg=24")
         try:
-            value = yaml.safe_load(text)
+            value = load_yaml_text(text)
+        except YamlRefused as exc:
+            raise ConfigError(f"--set {item!r}: {exc}") from None
         except yaml.YAMLError:
             value = text
         assign(data, key.strip(), value, f"--set {item!r}")
@@ -145,6 +300,8 @@ def assign(data: dict, key: str, value, what: str) -> None:
     """Set the dotted ``key`` in a nested mapping, creating sections on the way; ``what`` names the
     assignment in the error raised when a section on the path is a value."""
     parts = key.split(".")
+    if not all(parts):
+        raise ConfigError(f"{what}: {key!r} has an empty part; write keys as section.key, e.g. geometry.theta_deg")
     node = data
     for depth, part in enumerate(parts[:-1]):
         child = node.setdefault(part, {})
@@ -199,14 +356,17 @@ def _component(section: str, selector: str, value: _Section) -> Component:
     return Component(name, cls, params)
 
 
-def format_errors(exc: ValidationError, prefix: tuple = ()) -> str:
+def format_errors(exc: ValidationError, prefix: tuple = (), model: type[BaseModel] | None = None) -> str:
     """One line per offending key: ``key.path: reason (got value)``. The branches of a union
-    (``int | list[int]``) report under the key itself, their reasons joined by "or"."""
+    (``int | list[int]``) report under the key itself, their reasons joined by "or". An unknown key
+    names the closest key the model allows there (``unknown key (did you mean theta_deg?)``); the
+    model is ``model``, else the one whose validation raised ``exc``."""
+    model = model or _validated_model(exc)
     reasons: dict[str, list[str]] = {}
     for err in exc.errors(include_url=False):
         loc = ".".join(str(p) for p in (*prefix, *err["loc"]) if not _is_type_tag(p)) or "config"
         if err["type"] == "extra_forbidden":
-            reason = "unknown key"
+            reason = "unknown key" + _did_you_mean(model, err["loc"], prefix)
         else:
             got = err.get("input")
             shown = "" if err["type"] == "missing" or isinstance(got, (dict, list)) else f" (got {got!r})"
@@ -214,6 +374,82 @@ def format_errors(exc: ValidationError, prefix: tuple = ()) -> str:
         if reason not in reasons.setdefault(loc, []):
             reasons[loc].append(reason)
     return "\n".join(f"{loc}: {' or '.join(why)}" for loc, why in reasons.items())
+
+
+def _validated_model(exc: ValidationError) -> type[BaseModel] | None:
+    """The model whose validation raised ``exc``: pydantic raises it from ``Model.model_validate``
+    (``cls``) or ``Model(...)`` (``self``), the innermost such frame of its traceback."""
+    found = None
+    tb = exc.__traceback__
+    while tb is not None:
+        frame = tb.tb_frame
+        if frame.f_code.co_name.startswith("model_validate"):
+            candidate = frame.f_locals.get("cls")
+        elif frame.f_code.co_name == "__init__":
+            candidate = type(frame.f_locals.get("self", frame.f_locals.get("__pydantic_self__")))
+        else:
+            candidate = None
+        if isinstance(candidate, type) and issubclass(candidate, BaseModel):
+            found = candidate
+        tb = tb.tb_next
+    return found
+
+
+def _did_you_mean(model: type[BaseModel] | None, loc: tuple, prefix: tuple) -> str:
+    """`` (did you mean KEY?)`` for an unknown key at ``loc`` of ``model``, or nothing."""
+    loc = tuple(p for p in loc if not _is_type_tag(p))
+    if model is None or not loc or not isinstance(loc[-1], str):
+        return ""
+    known = _keys_at(model, loc[:-1])
+    if len(loc) == 1 and prefix and model is not RunSchema:  # a component's parameters share their
+        known |= _keys_at(RunSchema, prefix) or set()      # section with its selector (model, kind, ...)
+    close = difflib.get_close_matches(loc[-1], sorted(known), n=1)
+    return f" (did you mean {close[0]}?)" if close else ""
+
+
+def _keys_at(tp, path: tuple) -> set[str]:
+    """The keys a mapping at ``path`` inside type ``tp`` allows (a model's fields and their aliases)."""
+    for part in path:
+        tp = _child_type(tp, part)
+        if tp is None:
+            return set()
+    keys: set[str] = set()
+    for model in _models_in(tp):
+        for name, field in model.model_fields.items():
+            keys.add(name)
+            if isinstance(field.alias, str):
+                keys.add(field.alias)
+    return keys
+
+
+def _child_type(tp, part):
+    """The type of item ``part`` (a key or an index) of a value of type ``tp``, or None."""
+    for branch in _branches(tp):
+        if isinstance(branch, type) and issubclass(branch, BaseModel):
+            field = branch.model_fields.get(part) if isinstance(part, str) else None
+            if field is None:
+                field = next((f for f in branch.model_fields.values() if f.alias == part), None)
+            if field is not None:
+                return field.annotation
+        origin, args = get_origin(branch), get_args(branch)
+        if origin in (dict, abc.Mapping) and len(args) == 2 and isinstance(part, str):
+            return args[1]
+        if origin in (list, tuple, abc.Sequence) and args and isinstance(part, int):
+            return args[0]
+    return None
+
+
+def _branches(tp) -> list:
+    """``tp`` without Annotated and Optional, its union branches each."""
+    if get_origin(tp) is Annotated:
+        return _branches(get_args(tp)[0])
+    if get_origin(tp) in (Union, UnionType):
+        return [b for arg in get_args(tp) for b in _branches(arg)]
+    return [tp]
+
+
+def _models_in(tp) -> list[type[BaseModel]]:
+    return [b for b in _branches(tp) if isinstance(b, type) and issubclass(b, BaseModel)]
 
 
 def _is_type_tag(part) -> bool:

@@ -9,6 +9,11 @@ from rheoflow.errors import ConfigError
 CASES = {
     "wrong type": ("geometry:\n  theta_deg: steep\n", "geometry.theta_deg", "valid number"),
     "unknown key": ("geometry:\n  kind: inclined_plane\n  slope: 3\n", "geometry.slope", "unknown key"),
+    "misspelled key": ("geometry:\n  thetadeg: 23\n", "geometry.thetadeg", "unknown key (did you mean theta_deg?)"),
+    "misspelled section": ("materail:\n  d: 1.0e-3\n", "materail", "unknown key (did you mean material?)"),
+    "misspelled selector": ("rheology:\n  modle: newtonian\n", "rheology.modle", "(did you mean model?)"),
+    "duplicate key": ("geometry:\n  theta_deg: 24\n  theta_deg: 25\n", "geometry.theta_deg",
+                      "duplicate key at line 3 (first at line 2)"),
     "unknown section": ("materials:\n  d: 1\n", "materials", "unknown key"),
     "negative depth": ("geometry:\n  depth: -0.01\n", "geometry.depth", "greater than 0"),
     "zero grain size": ("material:\n  d: 0\n", "material.d", "greater than 0"),
@@ -48,11 +53,11 @@ def test_missing_config_file(cli, tmp_path):
     assert code == 2 and "nope.yaml not found" in err
 
 
-def test_debug_shows_the_traceback(tmp_path):
-    from rheoflow.cli import main
-
-    with pytest.raises(ConfigError):
-        main(["--debug", "validate", str(tmp_path / "nope.yaml")])
+def test_debug_shows_the_traceback_and_keeps_the_exit_code(cli, tmp_path):
+    code, _, err = cli("--debug", "validate", tmp_path / "nope.yaml")
+    assert code == 2
+    assert err.startswith("Traceback (most recent call last):") and "ConfigError" in err
+    assert err.strip().splitlines()[-1] == f"rheoflow: error: config file {tmp_path / 'nope.yaml'} not found"
 
 
 def test_overrides_are_type_checked_like_the_file():
@@ -61,8 +66,12 @@ def test_overrides_are_type_checked_like_the_file():
     assert cfg.regularization.kind == "cap"
     with pytest.raises(ConfigError, match=r"geometry\.theta_deg: .*valid number"):
         load_config(None, ["geometry.theta_deg=steep"])
-    with pytest.raises(ConfigError, match=r"geometry\.depht: unknown key"):
+    with pytest.raises(ConfigError, match=r"^geometry\.depht: unknown key \(did you mean depth\?\)$"):
         load_config(None, ["geometry.depht=1"])
+    with pytest.raises(ConfigError, match=r"^geometry\.slope: unknown key$"):  # nothing close: no guess
+        load_config(None, ["geometry.slope=1"])
+    with pytest.raises(ConfigError, match=r"empty part"):
+        load_config(None, ["geometry..theta_deg=1"])
     with pytest.raises(ConfigError, match="expected KEY=VALUE"):
         load_config(None, ["geometry.theta_deg"])
     with pytest.raises(ConfigError, match="geometry.theta_deg is a value, not a section"):
@@ -97,3 +106,45 @@ def test_validate_prints_resolved_yaml(cli):
 def test_python_api_reports_config_errors():
     with pytest.raises(ConfigError, match=r"material\.phi"):
         rheoflow.run({"material": {"phi": 2}})
+
+
+@pytest.mark.parametrize("override, line", [
+    ("geometry.thetadeg=23", "geometry.thetadeg: unknown key (did you mean theta_deg?)"),
+    ("rheology.mu_ss=0.4", "rheology.mu_ss: unknown key (did you mean mu_s?)"),
+    ("rheology.regularization.knd=cap", "rheology.regularization.knd: unknown key (did you mean kind?)"),
+    ("material.rho=2500", "material.rho: unknown key (did you mean rho_s?)"),
+    ("solver.strategie=picard", "solver.strategie: unknown key (did you mean strategy?)"),
+])
+def test_unknown_key_names_the_closest_field_of_its_model(cli, override, line):
+    code, out, err = cli("validate", "--set", override)
+    assert code == 2 and out == ""
+    assert err.splitlines() == [f"rheoflow: error: {line}"]
+
+
+def test_study_keys_get_the_closest_field_too():
+    from rheoflow.study.runner import load_study
+
+    for data, line in [({"sweep": {"produt": {"geometry.theta_deg": [22]}}}, "study.sweep.produt: unknown key (did you mean product?)"),
+                       ({"executor": {"worker": 2}}, "study.executor.worker: unknown key (did you mean workers?)"),
+                       ({"plots": [{"x": "a", "y": ["b"], "grop_by": "c"}]},
+                        "study.plots.0.grop_by: unknown key (did you mean group_by?)")]:
+        with pytest.raises(ConfigError) as err:
+            load_study(data)
+        assert str(err.value) == line
+
+
+def test_format_errors_takes_the_model_explicitly_or_from_the_validation():
+    from pydantic import ValidationError
+
+    from rheoflow.config import RunSchema, format_errors
+    from rheoflow.schema import Material
+
+    try:
+        Material.model_validate({"phy": 0.5})
+    except ValidationError as exc:
+        assert format_errors(exc, ("material",)) == "material.phy: unknown key (did you mean phi?)"
+        # an error built elsewhere carries no model: the caller names it, or there is no guess
+        rebuilt = ValidationError.from_exception_data(exc.title, exc.errors())
+        assert format_errors(rebuilt, ("material",)) == "material.phy: unknown key"
+        assert format_errors(rebuilt, (), model=RunSchema) == "phy: unknown key"
+        assert format_errors(rebuilt, ("material",), model=Material) == "material.phy: unknown key (did you mean phi?)"

@@ -21,3 +21,29 @@ def test_unknown_name_lists_known_and_closest():
 
 def test_component_knows_its_registered_name():
     assert registry.rheologies.get("mu_i").registered_name == "mu_i"
+
+
+def test_interface_check_of_a_registry_without_a_base():
+    from pydantic import BaseModel
+
+    class Params(BaseModel):
+        pass
+
+    class Anything:
+        pass
+
+    reg = registry.Registry("widget", "rheoflow.no_such_group")
+    assert reg.names() == [] and reg.entries() == []
+    assert reg.interface_problem(type("WithParams", (), {"Params": Params})) is None
+    assert reg.interface_problem(Anything) == "Anything has no Params (the pydantic model of its parameters)"
+    assert reg.interface_problem(len) == "it is a builtin_function_or_method, not a class"
+    with pytest.raises(PluginError, match=r"unknown widget 'x' \(known: none\)"):
+        reg.get("x")
+
+
+def test_builtin_classes_pass_and_others_fail_the_kind_check():
+    from rheoflow.rheology.newtonian import Newtonian
+
+    assert registry.rheologies.interface_problem(Newtonian) is None
+    assert registry.geometries.interface_problem(Newtonian) == \
+        "Newtonian does not subclass rheoflow.geometry.base.Geometry"

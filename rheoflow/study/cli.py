@@ -2,7 +2,8 @@
 
 Exit 0 once every case has been tried, whatever their outcome: ``summary.csv`` is the record (a sweep
 that crosses the critical slope has ``no_steady_flow`` cases by design); a ``failed`` case is also
-printed on stderr. Exit 2 for a bad study file or an unreachable scheduler, before anything runs."""
+printed on stderr. Exit 2 for a bad study file (or a run config given instead), an output folder that
+cannot be written, or an unreachable scheduler, before anything runs."""
 from __future__ import annotations
 
 import sys
@@ -21,18 +22,25 @@ def add_parser(sub) -> None:
 
 
 def main(args) -> int:
+    from pathlib import Path
+
+    from ..cli import check_output_folder, file_kind
+    from ..config import read_yaml
     from ..errors import ConfigError
     from . import summary
     from .runner import SUMMARY, load_study, main_line, run_study
 
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers {args.workers}: need at least 1")
+    if file_kind(read_yaml(args.study)) == "run":
+        raise ConfigError(f"{args.study} is a run config: use rheoflow run {args.study}")
     study = load_study(args.study)
     if args.dry_run:
         for case in study.cases:
             print(case.name)
         print(f"study {study.name}: {len(study.cases)} cases, all valid")
         return 0
+    check_output_folder(Path(args.output or study.schema.output or study.name))  # run_study's default
     out = run_study(study, args.output, scheduler=args.scheduler, workers=args.workers, plots=not args.no_plots)
     for row in summary.read(out / SUMMARY):
         if row["status"] == "failed":

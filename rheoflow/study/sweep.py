@@ -141,7 +141,7 @@ def _case_error(exc: ConfigError, values: dict, known: list[str]) -> str:
     lines = []
     for line in str(exc).splitlines():
         key, sep, reason = line.partition(": ")
-        if sep and reason == "unknown key" and key in values:
+        if sep and reason.partition(" (did you mean")[0] == "unknown key" and key in values:
             close = difflib.get_close_matches(key, known, n=1)
             hint = f"; did you mean {close[0]}?" if close else ""
             lines.append(f"sweep key {key}: not a key of the run config{hint}")
