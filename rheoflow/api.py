@@ -29,10 +29,11 @@ def run(config: RunConfig | str | Path | dict | None = None, overrides: list[str
     law = cfg.build_rheology()
     geometry = cfg.geometry.cls(cfg.geometry.params, cfg.material)
     solver = cfg.solver.cls(cfg.solver.params)
-    result = geometry.solve(solver, law, cfg.cells())
+    result = geometry.solve(solver, law, cfg.cells())  # through the scene's driver (rheoflow.drivers)
+    result.attrs.setdefault("solver", cfg.solver.name)  # "analytic" where no solver was needed
     result.attrs.update({
         "rheoflow_version": rheoflow_version(), "rheology": cfg.rheology.name, "geometry": cfg.geometry.name,
-        "solver": cfg.solver.name, "rheology_description": law.describe(),
+        "rheology_description": law.describe(),
         "geometry_description": f"{cfg.geometry.name}({_params(cfg.geometry.params)})",
         "config": cfg.to_yaml(),
     })

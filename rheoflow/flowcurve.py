@@ -3,8 +3,9 @@
 In homogeneous plane shear at pressure ``P`` (physics.md 5c; the inset of Fig. 1 of Jop, Forterre &
 Pouliquen, Nature 441, 727 (2006)) a law gives ``tau = eta(|gd|, P) |gd|`` with the inertial number
 ``I = |gd| d / sqrt(P / rho_s)`` and the friction ``mu = tau / P``. The curves use the unregularised
-law (the flow curve itself, as :mod:`rheoflow.geometry.simple_shear` does), evaluated on a
-log-spaced range of ``I`` or of ``|gd|``. Several laws go on one figure, like the paper's Fig. 1.
+law (the flow curve itself, ``Rheology.unregularised()``, as :mod:`rheoflow.geometry.simple_shear`
+does), evaluated on a log-spaced range of ``I`` or of ``|gd|``. Several laws go on one figure, like
+the paper's Fig. 1.
 
     rheoflow flowcurve --law mu_i --law mu_i_regularized -o fig1.h5 --figure fig1.png
     rheoflow flowcurve calibrated.yaml --variable shear_rate --min 1e-2 --max 1e3 -o curves.csv
@@ -38,13 +39,11 @@ class Curve:
 
 def evaluate(law, pressure: float, values: np.ndarray, variable: str = "inertial_number") -> dict:
     """The flow curve of ``law`` at ``pressure`` [Pa] for the given I (or |gd| [1/s]) values."""
-    from .geometry.simple_shear import unregularised
-
     m = law.material
     values = np.asarray(values, float)
     scale = np.sqrt(pressure / m.rho_s) / m.d  # |gd| = I sqrt(P/rho_s)/d
     rate = values * scale if variable == "inertial_number" else values
-    tau = unregularised(law).stress(rate, np.full(rate.shape, pressure))
+    tau = law.unregularised().stress(rate, np.full(rate.shape, pressure))
     return {"inertial_number": rate / scale, "shear_rate": rate, "shear_stress": tau, "friction": tau / pressure}
 
 
@@ -120,8 +119,11 @@ def write(curves_: list[Curve], path: str | Path, overwrite: bool = False) -> Pa
     return path
 
 
-def figure(curves_: list[Curve], path: str | Path, variable: str) -> Path:
-    """mu against I (log I), as in Fig. 1 of the paper, or tau against |gd| (log-log)."""
+def figure(curves_: list[Curve], path: str | Path, variable: str, overwrite: bool = False) -> Path:
+    """mu against I (log I), as in Fig. 1 of the paper, or tau against |gd| (log-log); never over an
+    existing file unless ``overwrite``."""
+    if Path(path).exists() and not overwrite:
+        raise ConfigError(f"output {path} exists; choose another path (--figure) or pass --overwrite")
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 4.0), constrained_layout=True)
     for c in curves_:
@@ -139,7 +141,14 @@ def figure(curves_: list[Curve], path: str | Path, variable: str) -> Path:
 
 
 def run_cli(args) -> int:
-    """The ``rheoflow flowcurve`` verb."""
+    """The ``rheoflow flowcurve`` verb. The table and the figure are checked before anything is
+    computed: neither replaces an existing file without ``--overwrite`` (as every verb's output)."""
+    from .cli import check_output
+
+    if args.output:
+        check_output(args.output, args.overwrite, "-o")
+    if args.figure:
+        check_output(args.figure, args.overwrite, "--figure")
     variable = args.variable
     default = (1e-4, 1.0) if variable == "inertial_number" else (1e-2, 1e3)
     lo = default[0] if args.min is None else args.min
@@ -156,5 +165,5 @@ def run_cli(args) -> int:
     if args.output:
         print(f"wrote {write(cs, args.output, args.overwrite)}")
     if args.figure:
-        print(f"wrote {figure(cs, args.figure, variable)}")
+        print(f"wrote {figure(cs, args.figure, variable, args.overwrite)}")
     return 0

@@ -3,11 +3,15 @@
 Three groups, ``rheoflow.rheologies``, ``rheoflow.geometries`` and ``rheoflow.solvers``, hold every
 component; the built-ins register in rheoflow's own pyproject.toml exactly as a plugin package does.
 Reading the names never imports a component; :meth:`Registry.get` imports one on first use, so a
-plugin that fails to import breaks only itself.
+plugin that fails to import breaks only itself: whatever goes wrong while loading it (an exception,
+even ``sys.exit`` at import; never ``KeyboardInterrupt``), and a class that does not have the
+component interface (a subclass of the kind's base class with a pydantic ``Params`` model), becomes
+one :class:`~rheoflow.errors.PluginError` naming the entry point and the package that registered it.
 """
 from __future__ import annotations
 
 import difflib
+import importlib
 from dataclasses import dataclass
 from functools import cached_property
 from importlib.metadata import EntryPoint, entry_points
@@ -26,12 +30,16 @@ class Entry:
 
 
 class Registry:
-    """Named components of one kind (``rheology``, ``geometry`` or ``solver``)."""
+    """Named components of one kind (``rheology``, ``geometry`` or ``solver``), each a subclass of
+    ``base`` (``"module:Class"``, imported on the first check)."""
 
-    def __init__(self, kind: str, group: str):
+    def __init__(self, kind: str, group: str, base: str | None = None, params: bool = True):
         self.kind = kind
         self.group = group
+        self.base = base
+        self.params = params  # components configured by a pydantic Params model (all but linear solvers)
         self._loaded: dict[str, type] = {}
+        self._failed: dict[str, PluginError] = {}
 
     @cached_property
     def _entries(self) -> dict[str, list[Entry]]:
@@ -47,6 +55,7 @@ class Registry:
         """Forget what was read, e.g. after installing a plugin in the running interpreter."""
         self.__dict__.pop("_entries", None)
         self._loaded.clear()
+        self._failed.clear()
 
     def names(self) -> list[str]:
         return sorted(self._entries)
@@ -57,6 +66,8 @@ class Registry:
     def get(self, name: str) -> type:
         if name in self._loaded:
             return self._loaded[name]
+        if name in self._failed:  # a broken plugin is imported once, not once per lookup
+            raise self._failed[name]
         candidates = self._entries.get(name)
         if not candidates:
             raise PluginError(self.unknown_message(name))
@@ -66,13 +77,53 @@ class Registry:
                               "uninstall one of them")
         entry = candidates[0]
         try:
-            component = entry.load()
-        except Exception as exc:  # a broken plugin must name itself, not crash the others
-            raise PluginError(f"{self.kind} '{name}' from package '{entry.package}' failed to load "
-                              f"({entry.target}): {type(exc).__name__}: {exc}") from exc
+            component = self._load(entry)
+        except PluginError as exc:
+            self._failed[name] = exc
+            raise
         component.registered_name = name
         self._loaded[name] = component
         return component
+
+    def _load(self, entry: Entry) -> type:
+        who = f"{self.kind} '{entry.name}' from package '{entry.package}'"
+        try:
+            component = entry.load()
+        except SystemExit as exc:  # sys.exit() at import must not end rheoflow, silently, with its code
+            code = "" if exc.code is None else repr(exc.code)
+            raise PluginError(f"{who} failed to load ({entry.target}): it called sys.exit({code}) "
+                              "on import") from exc
+        except Exception as exc:  # a broken plugin must name itself, not crash the others
+            reason = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+            raise PluginError(f"{who} failed to load ({entry.target}): {reason}") from exc
+        problem = self.interface_problem(component)
+        if problem:
+            raise PluginError(f"{who} is not a rheoflow {self.kind} ({entry.target}): {problem}")
+        return component
+
+    def interface_problem(self, component) -> str | None:
+        """Why ``component`` is not a component of this kind, or None if it is one."""
+        from pydantic import BaseModel
+
+        if not isinstance(component, type):
+            return f"it is a {type(component).__name__}, not a class"
+        base = self._base()
+        if base is not None and not issubclass(component, base):
+            return f"{component.__name__} does not subclass {base.__module__}.{base.__qualname__}"
+        params = getattr(component, "Params", None)
+        if not self.params:
+            return None
+        if params is None:
+            return f"{component.__name__} has no Params (the pydantic model of its parameters)"
+        if not (isinstance(params, type) and issubclass(params, BaseModel)):
+            return f"{component.__name__}.Params is not a pydantic model (got {params!r})"
+        return None
+
+    def _base(self) -> type | None:
+        if self.base is None:
+            return None
+        module, _, attr = self.base.partition(":")
+        return getattr(importlib.import_module(module), attr)
 
     def unknown_message(self, name: str) -> str:
         known = self.names()
@@ -81,7 +132,9 @@ class Registry:
         return f"unknown {self.kind} '{name}' (known: {', '.join(known) or 'none'}){hint}"
 
 
-rheologies = Registry("rheology", "rheoflow.rheologies")
-geometries = Registry("geometry", "rheoflow.geometries")
-solvers = Registry("solver", "rheoflow.solvers")
-REGISTRIES = {"rheology": rheologies, "geometry": geometries, "solver": solvers}
+rheologies = Registry("rheology", "rheoflow.rheologies", "rheoflow.rheology.base:Rheology")
+geometries = Registry("geometry", "rheoflow.geometries", "rheoflow.geometry.base:Geometry")
+solvers = Registry("solver", "rheoflow.solvers", "rheoflow.solvers.base:Solver")
+linear_solvers = Registry("linear solver", "rheoflow.linear_solvers", "rheoflow.solvers.linear:LinearSolver",
+                          params=False)
+REGISTRIES = {"rheology": rheologies, "geometry": geometries, "solver": solvers, "linear_solver": linear_solvers}

@@ -5,18 +5,21 @@ Layout (public contract, docs/results.md):
 - root attributes: ``rheoflow_version``, ``rheology``, ``geometry``, ``solver``, ``converged``,
   ``iterations``, ``wall_time_s``, ``config`` (the resolved YAML), and the solver's settings
   (``strategy``, ``rtol``, ``linear_solver``, ``regularization``, ...);
-- ``/mesh/<axis>``: cell-centre coordinates [m] (``z``, and ``y`` for 2-D scenes);
+- ``/mesh/<axis>``: cell-centre coordinates [m] (``z``, and ``y`` for 2-D scenes, ``r`` for cylindrical);
 - ``/fields/<name>``: cell fields indexed [i_y, i_z], each with a ``units`` attribute;
-- ``/diagnostics``: scalar diagnostics as attributes, profiles as datasets (with ``units``);
+- ``/diagnostics``: scalar diagnostics as attributes, profiles as datasets (with ``units``); the units of
+  the scalars in the group attribute ``attribute_units`` (a YAML mapping);
 - ``/convergence/residual_history``: relative residual after each nonlinear iteration.
 - transient runs only: ``/time/<name>`` one value per accepted step (``t``, ``dt``, ``surface_velocity``,
   ``flow_rate``, ...) on an extensible axis (``maxshape=(None,)``); ``/snapshots/t`` the output times and
   ``/snapshots/<field>`` the fields there, indexed [i_time, i_y, i_z].
+
+Every dataset carries a ``units`` attribute; :attr:`Result.units` maps dataset paths
+(``/fields/u``, ``/time/flow_rate``, ``/diagnostics/u_exact``) to them, one unit per path.
 """
 from __future__ import annotations
 
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -24,20 +27,19 @@ import h5py
 import numpy as np
 import yaml
 
+from .atomic import atomic_write
 from .errors import ConfigError
 
 FIELD_UNITS = {
     "u": "m/s", "pressure": "Pa", "shear_rate": "1/s", "inertial_number": "1", "friction": "1",
     "viscosity": "Pa s", "shear_stress": "Pa", "yielded": "1", "ill_posed": "1",
 }
-TIME_UNITS = {"t": "s", "dt": "s", "surface_velocity": "m/s", "flow_rate": "m^2/s",
-              "steady_residual": "1", "newton_iterations": "1"}
 
 
 @dataclass
 class Result:
     """Everything a run produced. ``attrs`` holds the root attributes, ``diagnostics`` the scalars of
-    ``/diagnostics`` and ``profiles`` its datasets; ``units`` maps dataset names to units."""
+    ``/diagnostics`` and ``profiles`` its datasets; ``units`` maps dataset paths (``/fields/u``) to units."""
 
     mesh: dict[str, np.ndarray]
     fields: dict[str, np.ndarray]
@@ -66,27 +68,19 @@ class Result:
 
     # -- HDF5 -------------------------------------------------------------------------------------
 
+    def unit(self, path: str) -> str:
+        """Units of the dataset at ``path`` (``/fields/u``, ``/time/t``); ``"1"`` where none is recorded."""
+        if path.startswith("/mesh/"):
+            return self.units.get(path, "m")
+        if path.startswith("/fields/") or path.startswith("/snapshots/"):
+            name = path.rsplit("/", 1)[-1]
+            return self.units.get(path, "s" if path == "/snapshots/t" else FIELD_UNITS.get(name, "1"))
+        return self.units.get(path, "1")
+
     def save(self, path: str | os.PathLike, overwrite: bool = False) -> Path:
-        """Write atomically: a temporary file in the same folder, renamed into place when complete.
-        An existing file is kept unless ``overwrite``."""
-        path = Path(path)
-        if path.exists() and not overwrite:
-            raise ConfigError(f"output {path} exists; choose another path (-o) or pass --overwrite")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        os.close(fd)
-        try:
-            self._write(tmp)
-            if overwrite:
-                os.replace(tmp, path)
-            else:
-                os.link(tmp, path)  # fails, rather than overwrites, if the file appeared meanwhile
-        except FileExistsError:
-            raise ConfigError(f"output {path} exists; choose another path (-o) or pass --overwrite")
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-        return path
+        """Write atomically (:func:`rheoflow.atomic.atomic_write`); an existing file is kept unless
+        ``overwrite``."""
+        return atomic_write(path, self._write, overwrite)
 
     def _write(self, filename: str) -> None:
         with h5py.File(filename, "w") as f:
@@ -95,29 +89,25 @@ class Result:
             f.attrs["converged"] = bool(self.converged)
             f.attrs["iterations"] = int(self.iterations)
             f.attrs["wall_time_s"] = float(self.wall_time_s)
-            for group, data in (("mesh", self.mesh), ("fields", self.fields)):
+            groups = (("mesh", self.mesh, {}), ("fields", self.fields, {}), ("diagnostics", self.profiles, {}),
+                      ("time", self.time, {"maxshape": (None,), "chunks": True}), ("snapshots", self.snapshots, {}))
+            for group, data, options in groups:
+                if not data and group in ("time", "snapshots"):
+                    continue
                 g = f.create_group(group)
                 for name, values in data.items():
-                    ds = g.create_dataset(name, data=np.asarray(values))
-                    ds.attrs["units"] = "m" if group == "mesh" else self.units.get(name, FIELD_UNITS.get(name, "1"))
-            diag = f.create_group("diagnostics")
+                    ds = g.create_dataset(name, data=np.asarray(values), **options)
+                    ds.attrs["units"] = self.unit(f"/{group}/{name}")
+            diag = f["diagnostics"]
             for key, value in self.diagnostics.items():
                 diag.attrs[key] = _attr(value)
-            for name, values in self.profiles.items():
-                ds = diag.create_dataset(name, data=np.asarray(values))
-                ds.attrs["units"] = self.units.get(name, "1")
+            scalar_units = {k: self.units[f"/diagnostics/{k}"] for k in self.diagnostics
+                            if f"/diagnostics/{k}" in self.units}
+            if scalar_units:
+                diag.attrs["attribute_units"] = yaml.safe_dump(scalar_units, sort_keys=False)
             conv = f.create_group("convergence")
             conv.create_dataset("residual_history", data=np.asarray(self.residual_history, float))
-            if self.time:
-                g = f.create_group("time")
-                for name, values in self.time.items():
-                    ds = g.create_dataset(name, data=np.asarray(values), maxshape=(None,), chunks=True)
-                    ds.attrs["units"] = self.units.get(name, TIME_UNITS.get(name, "1"))
-            if self.snapshots:
-                g = f.create_group("snapshots")
-                for name, values in self.snapshots.items():
-                    ds = g.create_dataset(name, data=np.asarray(values))
-                    ds.attrs["units"] = "s" if name == "t" else FIELD_UNITS.get(name, "1")
+            conv["residual_history"].attrs["units"] = "1"
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "Result":
@@ -133,23 +123,21 @@ class Result:
             attrs = {k: _py(v) for k, v in f.attrs.items()}
             units = {}
             data = {}
-            for group in ("mesh", "fields"):
+            for group in ("mesh", "fields", "diagnostics", "time", "snapshots"):
                 data[group] = {}
-                for name, ds in f.get(group, {}).items():
+                for name, ds in (f[group].items() if group in f else ()):
                     data[group][name] = ds[()]
-                    units[name] = _py(ds.attrs.get("units", "1"))
+                    units[f"/{group}/{name}"] = _py(ds.attrs.get("units", "1"))
             diag = f.get("diagnostics")
             diagnostics = {k: _py(v) for k, v in diag.attrs.items()} if diag is not None else {}
-            profiles = {n: ds[()] for n, ds in diag.items()} if diag is not None else {}
-            units.update({n: _py(ds.attrs.get("units", "1")) for n, ds in diag.items()} if diag is not None else {})
+            scalar_units = yaml.safe_load(diagnostics.pop("attribute_units", "") or "{}")
+            units.update({f"/diagnostics/{k}": v for k, v in scalar_units.items()})
             history = f["convergence/residual_history"][()] if "convergence" in f else np.array([])
-            series = {group: {n: ds[()] for n, ds in f[group].items()} if group in f else {}
-                      for group in ("time", "snapshots")}
         return cls(mesh=data["mesh"], fields=data["fields"], converged=bool(attrs.pop("converged")),
                    iterations=int(attrs.pop("iterations")), residual_history=history,
                    wall_time_s=float(attrs.pop("wall_time_s")), attrs=attrs,
-                   diagnostics=diagnostics, profiles=profiles, units=units,
-                   time=series["time"], snapshots=series["snapshots"])
+                   diagnostics=diagnostics, profiles=data["diagnostics"], units=units,
+                   time=data["time"], snapshots=data["snapshots"])
 
     # -- text ---------------------------------------------------------------------------------------
 

@@ -211,7 +211,8 @@ def test_result_file_round_trip(fig3, tmp_path):
     path = fig3.save(tmp_path / "fig3.h5")
     back = rheoflow.load(path)
     assert np.array_equal(back.u, fig3.u) and np.array_equal(back.mesh["y"], fig3.mesh["y"])
-    assert back.units["flowing_thickness_profile"] == "m" and back.units["surface_velocity_profile"] == "m/s"
+    assert back.units["/diagnostics/flowing_thickness_profile"] == "m"
+    assert back.units["/diagnostics/surface_velocity_profile"] == "m/s" and back.units["/fields/u"] == "m/s"
     assert back.diagnostics["theta_deg"] == 22.6 and back.attrs["geometry"] == "heap"
 
 

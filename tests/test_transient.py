@@ -188,11 +188,19 @@ def test_2d_mu_i_heap_start_up_warns_about_the_ill_posed_region_and_reaches_the_
         r = heap("mu_i", "fipy_transient", t_end=100.0, output_times=[0.01])
     steady = heap("mu_i", "fipy")
     assert r.attrs["steady_state_reached"] and r.fields["ill_posed"].shape == (12, 24)
-    # snapshots live on the computed domain: the half channel (symmetry plane at W/2)
-    assert r.fields["ill_posed"].any() and r.snapshots["ill_posed"].shape == (1, 6, 24)
+    # snapshots describe the same domain as /fields: the half channel solved, mirrored about W/2
+    assert r.fields["ill_posed"].any() and r.snapshots["ill_posed"].shape == (1, 12, 24)
+    np.testing.assert_array_equal(r.snapshots["u"][0], r.snapshots["u"][0][::-1])
     assert 0 < r.attrs["ill_posed_fraction_max"] <= 1 and "ill-posed" in r.attrs["transient_notes"]
     assert rel_error(r.u, steady.u) < 1e-5
-    assert r.diagnostics["Q_star"] == pytest.approx(steady.diagnostics["Q_star"], rel=1e-5)
+    # the run ends where the steady run does, in every time series that is also a diagnostic
+    shared = set(r.time) & set(steady.diagnostics)
+    assert shared >= {"surface_velocity_max", "flow_rate", "Q_star"}
+    for key in shared:
+        assert r.time[key][-1] == pytest.approx(steady.diagnostics[key], rel=1e-5), key
+        assert r.time[key][-1] == pytest.approx(r.diagnostics[key], rel=1e-12), key
+        assert r.unit(f"/time/{key}") == steady.units[f"/diagnostics/{key}"]
+    assert r.unit("/time/flow_rate") == "m^2/s"
 
 
 def test_2d_barker_gray_runs_the_same_heap_without_warning():

@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+from ..atomic import write_text
 from . import sensitivity, throughput, work_precision
 from .scenes import REG_KINDS, scenes
 from .tables import write_csv
@@ -57,9 +58,7 @@ def main(args) -> int:
     if skipped:
         parts.append("## Scenes not measured\n\n" + "\n".join(skipped) + "\n")
     parts.append(f"_Whole run: {time.perf_counter() - start:.0f} s._\n")
-    tmp = report.with_name(f".{report.name}.tmp")
-    tmp.write_text("\n".join(parts))
-    os.replace(tmp, report)
+    write_text(report, "\n".join(parts), overwrite=True)
     print(f"wrote {report} and {folder}/")
     return 0
 

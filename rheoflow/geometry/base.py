@@ -1,95 +1,26 @@
 """The ``Geometry`` interface: a scene reduced to the problem it really needs.
 
-Every steady scene of rheoflow reduces to one scalar elliptic equation for the along-flow velocity
-``u`` on a rectangle of dimension 0, 1 or 2 (physics.md section 5):
-
-    div( eta(|grad u|, P) grad u ) + f = 0,
-
-with a known pressure field ``P`` (hydrostatic, or uniform), a uniform driving force ``f`` [N/m^3]
-and, on each side, either a Dirichlet value (a wall) or zero flux (a free surface, a symmetry plane).
-A geometry builds that :class:`Problem` from its parameters, and turns a solution into diagnostics.
-It never imports FiPy: the solver builds the mesh from the axes.
+A geometry (scene) turns its parameters into a :class:`~rheoflow.problem.Problem` (axes, coordinates,
+the velocity's boundary conditions, pressure, driving force), defines its observables once
+(:meth:`Geometry.observables`: surface velocity, flow rate, ...; steady diagnostics, transient time
+series and summaries all use them), post-processes what it solved (:meth:`Geometry.full_domain`, e.g.
+mirroring a symmetric half) and says which outer loop answers it (:meth:`Geometry.driver`: one solve,
+an automatic depth, an inverse mode, or an exact answer that needs no mesh). It never drives a solver
+itself and never imports FiPy. The contract is short: ``Params``, :meth:`problem`, and
+:meth:`diagnostics`; the rest has defaults (docs/plugins.md, "Writing a geometry").
 """
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
-from typing import Callable, ClassVar, Mapping
+from typing import ClassVar, Mapping
 
 import numpy as np
 from pydantic import BaseModel
 
+from ..problem import (Axis, Boundary, Cartesian, Coords, Cylindrical, FieldSpec, Free,  # noqa: F401
+                       Observables, Problem, Robin, Traction, Wall)
 from ..rheology.base import Rheology
 from ..schema import Material
-
-Coords = Mapping[str, np.ndarray]
-
-
-@dataclass(frozen=True)
-class Axis:
-    """One mesh direction: its name (``"y"``, ``"z"``) and its face coordinates [m], increasing."""
-
-    name: str
-    faces: np.ndarray
-
-    @classmethod
-    def uniform(cls, name: str, length: float, cells: int) -> "Axis":
-        return cls(name, np.linspace(0.0, length, cells + 1))
-
-    @property
-    def cells(self) -> int:
-        return len(self.faces) - 1
-
-    @property
-    def centres(self) -> np.ndarray:
-        return 0.5 * (self.faces[1:] + self.faces[:-1])
-
-    @property
-    def widths(self) -> np.ndarray:
-        return np.diff(self.faces)
-
-
-@dataclass(frozen=True)
-class Boundary:
-    """``dirichlet`` (u = value, a wall moving at ``value`` [m/s]) or ``neumann`` (no shear stress)."""
-
-    kind: str
-    value: float = 0.0
-
-    @classmethod
-    def wall(cls, velocity: float = 0.0) -> "Boundary":
-        return cls("dirichlet", velocity)
-
-    @classmethod
-    def free(cls) -> "Boundary":
-        return cls("neumann")
-
-
-@dataclass(frozen=True)
-class Problem:
-    """A reduced steady problem. Sides are named ``<axis>_min`` / ``<axis>_max``."""
-
-    axes: tuple[Axis, ...]
-    boundaries: Mapping[str, Boundary]
-    pressure: Callable[[Coords], np.ndarray]  # P [Pa] at any points given by their coordinates
-    body_force: float  # f [N/m^3], along the flow
-    rheology: Rheology
-    material: Material
-    exact: Callable[[Coords], np.ndarray] | None = None  # exact u [m/s] where one is known
-    notes: dict = field(default_factory=dict)  # reduction used, symmetry, ... (written to the result)
-
-    @property
-    def dimension(self) -> int:
-        return len(self.axes)
-
-    @property
-    def shape(self) -> tuple[int, ...]:
-        return tuple(a.cells for a in self.axes)
-
-    def cell_coords(self) -> dict[str, np.ndarray]:
-        """Cell-centre coordinates, each of ``shape`` (indexed [i_axis0, i_axis1, ...])."""
-        grids = np.meshgrid(*(a.centres for a in self.axes), indexing="ij")
-        return {a.name: g for a, g in zip(self.axes, grids)}
 
 
 class Geometry(ABC):
@@ -97,6 +28,8 @@ class Geometry(ABC):
 
     Params: ClassVar[type[BaseModel]]
     default_cells: ClassVar[tuple[int, ...]] = (200,)
+    observable_units: ClassVar[Mapping[str, str]] = {}
+    """Units of the scalars :meth:`observables` returns (``/diagnostics`` and ``/time`` datasets)."""
 
     def __init__(self, params: BaseModel, material: Material):
         self.params = params
@@ -108,16 +41,36 @@ class Geometry(ABC):
 
     @abstractmethod
     def diagnostics(self, problem: Problem, result) -> tuple[dict, dict]:
-        """Scalar diagnostics (HDF5 attributes) and profiles (datasets) of ``/diagnostics``."""
+        """Scalar diagnostics (HDF5 attributes) and profiles (datasets) of ``/diagnostics``, from the
+        result on the full domain; the observables are added to the scalars by the driver."""
+
+    # -- observables and post-processing, defined once ------------------------------------------
+
+    def observables(self, problem: Problem, fields: Mapping[str, np.ndarray]) -> dict:
+        """Scalar observables of the unknown fields (``u``, and a law's extra fields), given on the
+        solved domain [i_axis0, i_axis1] but describing the whole scene. Default: none."""
+        return {}
+
+    def observing(self, problem: Problem) -> Observables:
+        """The :class:`Observables` a problem of this scene carries (for the solvers' time series)."""
+        return Observables(lambda fields: self.observables(problem, fields), dict(self.observable_units))
+
+    def full_domain(self, problem: Problem, mesh: dict, fields: dict, leading: int = 0) -> tuple[dict, dict]:
+        """The scene's whole domain from the solved one: ``mesh`` (cell centres per axis) and cell
+        ``fields`` whose first ``leading`` axes are not spatial (snapshots: time). Default: unchanged."""
+        return mesh, fields
+
+    # -- which outer loop answers this scene ------------------------------------------------------
+
+    def driver(self, solver):
+        """The driver that answers this scene with ``solver`` (:mod:`rheoflow.drivers`): one solve."""
+        from ..drivers import SingleSolve
+
+        return SingleSolve()
 
     def solve(self, solver, rheology: Rheology, cells: tuple[int, ...]):
-        """Build, solve, diagnose. Scenes that iterate over problems (an automatic depth, an inverse
-        mode) override this and call ``solver.solve`` as often as they need."""
-        problem = self.problem(rheology, cells)
-        result = solver.solve(problem)
-        result.attrs.update(problem.notes)
-        result.diagnostics, result.profiles = self.diagnostics(problem, result)
-        return result
+        """Answer the scene with ``solver``: what :func:`rheoflow.run` does, through :meth:`driver`."""
+        return self.driver(solver).run(self, solver, rheology, cells)
 
     @property
     def name(self) -> str:

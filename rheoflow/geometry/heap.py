@@ -11,12 +11,14 @@ The flow ``u(y, z)`` along the slope is invariant down-slope, so the strain rate
 on ``0 < y < W`` (or the half channel ``0 < y < W/2`` with a symmetry plane at ``y = W/2``),
 ``0 < z < H``, with no slip on both sidewalls and on the base ``z = 0`` and a stress-free surface at
 ``z = H``. The depth ``H`` of the domain is not physical: the base must lie under a static zone, so
-by default it is chosen automatically and checked (:mod:`rheoflow.geometry.heap_search`).
+by default it is chosen automatically and checked (:mod:`rheoflow.drivers.depth`).
 
 For mu(I) the equations lose the width under ``y~ = y/W``, ``z~ = z/W``,
 ``V~ = V d/(g^0.5 W^1.5)``, ``Q~ = Q d/(g^0.5 W^2.5)`` (paper, Fig. 5): the solution depends on
 ``theta`` only. The paper's simulations impose ``theta``; its experiments impose the flow rate per unit
-width ``Q`` and measure ``theta``, which is the inverse mode here (``flow_rate`` or ``Q_star``).
+width ``Q`` and measure ``theta``, which is the inverse mode here (``flow_rate`` or ``Q_star``,
+:mod:`rheoflow.drivers.inverse`). The observables (:mod:`rheoflow.geometry.heap_diagnostics`) always
+describe the full channel; a half-channel solution is mirrored about ``y = W/2`` (fields and snapshots).
 """
 from __future__ import annotations
 
@@ -28,6 +30,7 @@ from pydantic import Field, model_validator
 from ..errors import ConfigError, NoSteadyFlowError
 from ..schema import G, StrictModel
 from .base import Axis, Boundary, Geometry, Problem
+from .heap_diagnostics import OBSERVABLE_UNITS, heap_diagnostics, heap_observables, mirror
 
 PAPER_D = 0.53e-3
 """Grain diameter of the paper's glass beads [m] (the default width is 142 of them)."""
@@ -73,14 +76,27 @@ class Heap(Geometry):
     """For the contract suite: a fixed depth, so that laws without a yield stress (which cannot have
     an automatic depth) run here too, as a base-limited channel."""
 
+    observable_units = OBSERVABLE_UNITS
+    initial_depth_over_width = 1.0  # the automatic depth starts one width deep
+
     # -- the reduced problem ---------------------------------------------------------------------
 
     def problem(self, rheology, cells):
-        from .heap_search import initial_depth
-
         theta = self.params.theta_deg if not self.params.inverse else 22.6
-        depth = self.params.depth or initial_depth(self.params.width)
-        return self.problem_at(rheology, cells, theta, depth)
+        return self.problem_at(rheology, cells, theta, self.params.depth or self.initial_depth)
+
+    @property
+    def fixed_depth(self) -> float | None:
+        return self.params.depth
+
+    @property
+    def initial_depth(self) -> float:
+        return self.initial_depth_over_width * self.params.width
+
+    def static_slope(self, rheology) -> float:
+        """tan(theta) below which the heap is static: the yield friction at the pressure one width down."""
+        p_ref = self.material.rho * G * self.params.width
+        return float(rheology.yield_stress(np.array(p_ref)) / p_ref)
 
     def problem_at(self, rheology, cells, theta_deg: float, depth: float) -> Problem:
         """The reduced problem at slope ``theta_deg`` on a domain of depth ``depth`` [m]."""
@@ -123,21 +139,36 @@ class Heap(Geometry):
                               "on a half-channel run (or set geometry.symmetry: false)")
         return n_y, n_z
 
-    # -- solving ---------------------------------------------------------------------------------
+    # -- the outer loop, observables, full channel -------------------------------------------------
+
+    def driver(self, solver):
+        from ..drivers import AutoDepth, InverseSlope
+
+        p = self.params
+        if not p.inverse:
+            return AutoDepth(p.theta_deg)
+        scale = self.material.d**1.5 * G**0.5
+        if p.flow_rate is not None:
+            return InverseSlope(p.flow_rate, p.flow_rate_rtol, "flow_rate", p.flow_rate)
+        return InverseSlope(p.Q_star * scale, p.flow_rate_rtol, "Q_star", p.Q_star)
 
     def solve(self, solver, rheology, cells):
-        from .heap_search import solve_forward, solve_inverse
-
         self.check_cells(cells)
-        if self.params.inverse:
-            return solve_inverse(self, solver, rheology, cells)
-        return solve_forward(self, solver, rheology, cells, self.params.theta_deg)
+        return super().solve(solver, rheology, cells)
 
-    # -- diagnostics -----------------------------------------------------------------------------
+    def observables(self, problem, fields):
+        return heap_observables(self, problem, fields["u"])
+
+    def full_domain(self, problem, mesh, fields, leading=0):
+        """Mirror a half-channel solution about y = W/2 (axis ``leading`` is y)."""
+        if not self.params.symmetry:
+            return mesh, fields
+        mesh = dict(mesh)
+        y = problem.axes[0].centres
+        mesh["y"] = np.concatenate([y, self.params.width - y[::-1]])
+        return mesh, {name: mirror(values, axis=leading) for name, values in fields.items()}
 
     def diagnostics(self, problem, result):
-        from .heap_diagnostics import heap_diagnostics
-
         return heap_diagnostics(self, problem, result)
 
 

@@ -1,5 +1,9 @@
 """What the heap's answer means: the paper's observables, always for the full channel.
 
+:func:`heap_observables` (surface velocity, flow rate, Q*) is the one definition the steady
+diagnostics, the transient time series and the inverse mode all use, from the solved (half or full)
+channel; :func:`heap_diagnostics` adds the profiles and scalings from the full channel:
+
 - ``surface_velocity_profile`` V_surf(y): the free-surface value, extrapolated from the two top cells
   with the stress-free condition du/dz = 0 (``u = a + b (H - z)^2``, second order);
 - ``flowing_thickness_profile`` h(y): depth of the yield surface below the free surface, where the
@@ -20,29 +24,22 @@ import numpy as np
 from ..schema import G
 
 
+OBSERVABLE_UNITS = {"surface_velocity_max": "m/s", "flow_rate": "m^2/s", "Q_star": "1"}
+
+
 def mirror(values, axis=0):
     return np.concatenate([values, np.flip(values, axis=axis)], axis=axis)
 
 
-def full_channel(heap, problem, result) -> None:
-    """Replace a half-channel solution by the full channel it stands for (mirror about y = W/2)."""
-    if not heap.params.symmetry:
-        return
-    y = result.mesh["y"]
-    result.mesh["y"] = np.concatenate([y, heap.params.width - y[::-1]])
-    result.fields = {name: mirror(values) for name, values in result.fields.items()}
-
-
-def column_widths(heap, problem):
-    dy = problem.axes[0].widths
-    return mirror(dy) if heap.params.symmetry else dy
-
-
-def flow_rate(heap, problem, u) -> float:
-    """Q per unit width of the full channel [m^2/s] from the solved cells (half or full)."""
+def heap_observables(heap, problem, u) -> dict:
+    """Full-channel ``surface_velocity_max`` [m/s], ``flow_rate`` Q [m^2/s] and ``Q_star`` from the
+    velocity on the solved cells (half or full channel)."""
     dy, dz = problem.axes[0].widths, problem.axes[1].widths
     total = float(np.sum(u * np.outer(dy, dz)))
-    return total * (2.0 if heap.params.symmetry else 1.0) / heap.params.width
+    q = total * (2.0 if heap.params.symmetry else 1.0) / heap.params.width
+    m = heap.material
+    return {"surface_velocity_max": float(surface_velocity(u, problem.axes[1]).max()), "flow_rate": q,
+            "Q_star": q / (m.d**1.5 * G**0.5)}
 
 
 def surface_velocity(u, z_axis):
@@ -79,7 +76,8 @@ def interior_yielded(yielded):
 
 
 def heap_diagnostics(heap, problem, result):
-    from .heap_search import STATIC_MARGIN
+    """Diagnostics and profiles of the full-channel ``result`` (the observables are added by the driver)."""
+    from ..drivers.depth import STATIC_MARGIN
 
     p, m = heap.params, heap.material
     W = p.width
@@ -88,8 +86,7 @@ def heap_diagnostics(heap, problem, result):
     f = result.fields
     u = f["u"]
     excess = f["shear_stress"] - problem.rheology.yield_stress(f["pressure"])
-    dy = column_widths(heap, problem)
-    q = float(np.sum(u * np.outer(dy, z_axis.widths))) / W
+    q = heap_observables(heap, problem, u[: problem.shape[0]])["flow_rate"]  # the solved cells
     v_surf = surface_velocity(u, z_axis)
     h = flowing_thickness(excess, z_axis)
     v_max, h_max = float(v_surf.max()), float(h.max())
@@ -99,8 +96,7 @@ def heap_diagnostics(heap, problem, result):
     theta = problem.notes["theta_deg"]
     d = {
         "theta_deg": theta, "tan_theta": math.tan(math.radians(theta)), "width": W, "width_over_d": W / m.d,
-        "domain_depth": H, "surface_velocity_max": v_max, "flow_rate": q,
-        "Q_star": q / (m.d**1.5 * G**0.5), "Q_tilde": q * m.d / (G**0.5 * W**2.5),
+        "domain_depth": H, "Q_tilde": q * m.d / (G**0.5 * W**2.5),
         "V_tilde": v_max * m.d / (G**0.5 * W**1.5), "flowing_thickness_max": h_max, "h_over_W": h_max / W,
         "creep_flow_rate_estimate": creep, "creep_relative": creep / q if q > 0 else math.inf,
         "static": bool(not interior_yielded(f["yielded"]).any()),
@@ -116,5 +112,8 @@ def heap_diagnostics(heap, problem, result):
         d["notes"] = "; ".join(notes)
     y = result.mesh["y"]
     profiles = {"y": y, "surface_velocity_profile": v_surf, "flowing_thickness_profile": h}
-    result.units.update({"y": "m", "surface_velocity_profile": "m/s", "flowing_thickness_profile": "m"})
+    result.units.update({"/diagnostics/y": "m", "/diagnostics/surface_velocity_profile": "m/s",
+                         "/diagnostics/flowing_thickness_profile": "m", "/diagnostics/domain_depth": "m",
+                         "/diagnostics/flowing_thickness_max": "m", "/diagnostics/width": "m",
+                         "/diagnostics/creep_flow_rate_estimate": "m^2/s", "/diagnostics/theta_deg": "deg"})
     return d, profiles

@@ -71,14 +71,20 @@ class InclinedPlane(Geometry):
                        material=self.material, exact=exact,
                        notes={"reduction": "1-D u(z), hydrostatic pressure, no pressure solve"})
 
+    observable_units = {"surface_velocity": "m/s", "flow_rate": "m^2/s", "Q_star": "1"}
+
+    def observables(self, problem, fields):
+        """``surface_velocity`` (the top cell) [m/s], ``flow_rate`` Q = int u dz [m^2/s], ``Q_star``."""
+        u = fields["u"]
+        q = float(np.sum(u * problem.axes[0].widths))
+        m = self.material
+        return {"surface_velocity": float(u[-1]), "flow_rate": q, "Q_star": q / (m.d**1.5 * G**0.5)}
+
     def diagnostics(self, problem, result):
         u = result.u
         dz = problem.axes[0].widths
-        m = self.material
-        q = float(np.sum(u * dz))
-        d = {"surface_velocity": float(u[-1]), "flow_rate": q,
-             "Q_star": q / (m.d**1.5 * G**0.5), "theta_deg": self.params.theta_deg,
-             "depth": self.params.depth, "yielded_fraction": float(np.mean(result.fields["yielded"]))}
+        d = {"theta_deg": self.params.theta_deg, "depth": self.params.depth,
+             "yielded_fraction": float(np.mean(result.fields["yielded"]))}
         profiles = {}
         exact = problem.exact(problem.cell_coords()) if problem.exact else None
         if exact is not None and np.all(np.isfinite(exact)):
@@ -86,7 +92,9 @@ class InclinedPlane(Geometry):
             d.update({"surface_velocity_exact": ue_surface, "flow_rate_exact": float(np.sum(exact * dz)),
                       "l2_error": _relative_l2(u, exact, dz)})
             profiles["u_exact"] = exact
-            result.units["u_exact"] = "m/s"
+            result.units.update({"/diagnostics/u_exact": "m/s", "/diagnostics/surface_velocity_exact": "m/s",
+                                 "/diagnostics/flow_rate_exact": "m^2/s"})
+        result.units.update({"/diagnostics/depth": "m", "/diagnostics/theta_deg": "deg"})
         if not result.fields["yielded"].any():
             d["notes"] = ("static: no cell exceeds the yield stress (velocities are regularisation creep, "
                           "bounded by the regularisation scale)")

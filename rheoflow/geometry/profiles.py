@@ -9,10 +9,21 @@ surface where P -> 0 gives ``gd ~ (h - z)^0.5`` for mu(I)): far more accurate th
 """
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
 
 NODES = 12
 GRADED = 2.0 ** -np.arange(1, 40)
+
+
+@cache
+def gauss_legendre(nodes: int = NODES) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes and weights of the ``nodes``-point Gauss-Legendre rule on [-1, 1], computed once per
+    ``nodes`` (read only: every call shares the arrays)."""
+    x, w = np.polynomial.legendre.leggauss(nodes)
+    x.flags.writeable = w.flags.writeable = False
+    return x, w
 
 
 def integrate_from(lower: float, rate, points: np.ndarray, upper: float | None = None) -> np.ndarray:
@@ -22,7 +33,7 @@ def integrate_from(lower: float, rate, points: np.ndarray, upper: float | None =
     span = top - lower
     breaks = lower + span * np.concatenate([GRADED, 1 - GRADED, np.linspace(0, 1, 65)])
     ends = np.unique(np.concatenate([[lower], breaks, points.ravel()]))
-    x, w = np.polynomial.legendre.leggauss(NODES)
+    x, w = gauss_legendre(NODES)
     a, b = ends[:-1, None], ends[1:, None]
     s = 0.5 * (b - a) * x + 0.5 * (a + b)
     cumulative = np.concatenate([[0.0], np.cumsum((0.5 * (b - a) * w * rate(s)).sum(axis=1))])

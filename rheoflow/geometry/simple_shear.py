@@ -9,28 +9,28 @@ J. E 14, 341 (2004)). Each case is reduced to what it needs:
 - no gravity (default): ``P`` is uniform too, so the state is homogeneous, ``|gd| = V/H`` and
   ``tau = eta(|gd|, P) |gd|`` (rate-controlled), or ``|gd|`` the inverted flow curve at ``tau``
   (stress-controlled: 0 at or below the yield stress, no steady state where no rate carries it).
-  This is a 0-D reduction: no mesh, no iteration, and the unregularised law. The result holds the
-  homogeneous state as one cell at mid-gap (``u = V/2``, exact for the linear profile).
+  This is a 0-D reduction: no mesh, no iteration, and the unregularised law (the analytic driver,
+  recorded as ``solver = "analytic"``). The result holds the homogeneous state as one cell at mid-gap
+  (``u = V/2``, exact for the linear profile).
 - ``gravity: true`` (along the gap, bottom plate below): ``P(z) = P + rho g (H - z)`` grows towards the
   bottom, ``mu = tau/P`` falls, and shear localises under the top plate.
   Rate-controlled: the 1-D problem ``d/dz(eta du/dz) = 0``, ``u(0) = 0``, ``u(H) = V``, solved on a mesh;
   its exact solution (uniform ``tau`` fixed by ``int_0^H gd(tau, P(z)) dz = V``) is the reference.
   Stress-controlled: equilibrium alone fixes ``tau`` everywhere, so the profile is the exact quadrature
-  ``u(z) = int_0^z gd(tau, P(s)) ds`` of the flow curve (no mesh solve, no stress boundary condition).
+  ``u(z) = int_0^z gd(tau, P(s)) ds`` of the flow curve (no mesh solve, analytic too).
+
+A transient solver always marches the mesh problem (a moving top wall, or a traction on the top face).
 """
 from __future__ import annotations
 
-import copy
 import math
 
 import numpy as np
 from pydantic import Field, model_validator
 
 from ..errors import ConfigError, NoSteadyFlowError
-from ..result import Result
-from ..rheology.regularization import NONE
 from ..schema import G, StrictModel
-from .base import Axis, Boundary, Geometry, Problem
+from .base import Axis, Boundary, Geometry, Problem, Traction
 from .profiles import integrate_from
 
 QUADRATURE_PANELS = 64  # Gauss-Legendre panels of the flux integral across the flowing band
@@ -52,13 +52,6 @@ class SimpleShearParams(StrictModel):
             raise ValueError(f"give exactly one of wall_velocity (rate-controlled) or shear_stress "
                              f"(stress-controlled), got {what}")
         return self
-
-
-def unregularised(law):
-    """The same law with its yield divergence left exact (``1/|gd|``): the flow curve itself."""
-    exact = copy.copy(law)
-    exact.regularization = NONE
-    return exact
 
 
 class SimpleShear(Geometry):
@@ -86,7 +79,7 @@ class SimpleShear(Geometry):
                               f"got {list(cells)}")
         p = self.params
         top = (Boundary.wall(p.wall_velocity) if self.rate_controlled
-               else Boundary("stress", float(p.shear_stress)))  # a traction tau on the top face
+               else Traction(float(p.shear_stress)))  # a traction tau on the top face
         reduction = ("1-D u(z) across the gap, " + ("P = P_top + rho g (H - z)" if p.gravity else "uniform pressure")
                      + (", moving top wall" if self.rate_controlled else ", shear stress on the top face"))
         return Problem(axes=(Axis.uniform("z", p.gap, cells[0]),),
@@ -95,20 +88,26 @@ class SimpleShear(Geometry):
                        material=self.material, exact=lambda x: self.exact_profile(rheology, x["z"]),
                        notes={"reduction": reduction})
 
-    def solve(self, solver, rheology, cells):
-        p = self.params
-        if getattr(solver, "transient", False):
-            return super().solve(solver, rheology, cells)
-        if not p.gravity:
-            return self._homogeneous(rheology)
-        if self.rate_controlled:
-            return super().solve(solver, rheology, cells)
-        return self._stress_quadrature(rheology, cells)
+    # -- which path answers it ----------------------------------------------------------------------
+
+    def driver(self, solver):
+        """A mesh solve only where one is needed: with gravity and a moving wall, or for a transient
+        solver; otherwise the exact answer (homogeneous, or the stress-controlled quadrature)."""
+        from ..drivers import Analytic, SingleSolve
+
+        needs_mesh = solver.transient or (self.params.gravity and self.rate_controlled)
+        return SingleSolve() if needs_mesh else Analytic()
+
+    def analytic(self, rheology, cells):
+        """The exact state without a mesh solve (:class:`~rheoflow.drivers.AnalyticAnswer`)."""
+        return self._stress_quadrature(rheology, cells) if self.params.gravity else self._homogeneous(rheology)
 
     # -- exact answers ------------------------------------------------------------------------------
 
-    def _homogeneous(self, rheology) -> Result:
-        p, law = self.params, unregularised(rheology)
+    def _homogeneous(self, rheology):
+        from ..drivers import AnalyticAnswer
+
+        p, law = self.params, rheology.unregularised()
         P = np.array(p.pressure)
         if self.rate_controlled:
             rate = np.array(p.wall_velocity / p.gap)
@@ -119,14 +118,15 @@ class SimpleShear(Geometry):
             rate = self._rate(law, tau, P)
             mode = "stress-controlled: |gd| from the inverted flow curve at tau (0 at or below yield)"
         velocity = float(rate) * p.gap
-        result = self._exact_result(rheology, np.array([0.5 * p.gap]), np.array([0.5 * velocity]),
-                                    np.atleast_1d(rate), np.atleast_1d(tau), np.atleast_1d(P),
-                                    f"0-D homogeneous shear ({mode}); no mesh, no iteration")
-        result.diagnostics["wall_velocity"] = velocity
-        return result
+        return AnalyticAnswer(self._exact_problem(rheology, 1), np.array([0.5 * velocity]), np.atleast_1d(rate),
+                              np.atleast_1d(tau), "exact (flow curve of the law, unregularised)",
+                              notes={"reduction": f"0-D homogeneous shear ({mode}); no mesh, no iteration"},
+                              diagnostics={"wall_velocity": velocity})
 
-    def _stress_quadrature(self, rheology, cells) -> Result:
-        p, law = self.params, unregularised(rheology)
+    def _stress_quadrature(self, rheology, cells):
+        from ..drivers import AnalyticAnswer
+
+        p, law = self.params, rheology.unregularised()
         z = Axis.uniform("z", p.gap, cells[0]).centres
         tau = np.full(z.shape, float(p.shear_stress))
         top = self._rate(law, tau[-1:], self.pressure_at([p.gap]))  # raises where no rate carries tau
@@ -136,11 +136,16 @@ class SimpleShear(Geometry):
 
         zy = self._yield_height(law, float(p.shear_stress))
         u = integrate_from(zy, rate, np.maximum(z, zy)) if top[0] > 0 else np.zeros_like(z)
-        result = self._exact_result(rheology, z, u, rate(z), tau, self.pressure_at(z),
-                                    "1-D exact quadrature u(z) = int_0^z gd(tau, P(s)) ds at the uniform "
-                                    "stress fixed by equilibrium; no mesh solve")
-        result.diagnostics["wall_velocity"] = self._flux(law, float(p.shear_stress))
-        return result
+        reduction = ("1-D exact quadrature u(z) = int_0^z gd(tau, P(s)) ds at the uniform stress fixed by "
+                     "equilibrium; no mesh solve")
+        return AnalyticAnswer(self._exact_problem(rheology, cells[0]), u, rate(z), tau,
+                              "exact (flow curve of the law, unregularised)", notes={"reduction": reduction},
+                              diagnostics={"wall_velocity": self._flux(law, float(p.shear_stress))})
+
+    def _exact_problem(self, rheology, cells):
+        return Problem(axes=(Axis.uniform("z", self.params.gap, cells),), boundaries={},
+                       pressure=lambda x: self.pressure_at(x["z"]), body_force=0.0, rheology=rheology,
+                       material=self.material)
 
     def _rate(self, law, tau, P):
         try:
@@ -157,30 +162,29 @@ class SimpleShear(Geometry):
         return rate
 
     def wall_stress(self, rheology) -> float:
-        """Rate-controlled with gravity: the uniform tau [Pa] whose flow-curve profile carries V."""
-        p, law = self.params, unregularised(rheology)
-        top = p.pressure
-        lo = float(law.yield_stress(np.array(top)))
+        """Rate-controlled with gravity: the uniform tau [Pa] whose flow-curve profile carries V
+        (bracketed by doubling, then Brent's method on ``flux(tau) - V``)."""
+        from scipy.optimize import brentq
+
+        p, law = self.params, rheology.unregularised()
+        lo = float(law.yield_stress(np.array(p.pressure)))
         hi = max(2.0 * lo, 1e-300)
         while self._flux(law, hi) < p.wall_velocity:
             lo, hi = hi, 2.0 * hi
-        for _ in range(200):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if self._flux(law, mid) < p.wall_velocity else (lo, mid)
-            if hi - lo <= 1e-15 * hi:
-                break
-        return 0.5 * (lo + hi)
+        return brentq(lambda tau: self._flux(law, tau) - p.wall_velocity, lo, hi, xtol=1e-300, rtol=1e-15)
 
     def _yield_height(self, law, tau) -> float:
-        """Height z_y below which |tau| does not exceed the yield stress (0 for a fluid)."""
+        """Height z_y below which |tau| does not exceed the yield stress (0 for a fluid); the yield
+        stress grows with the pressure towards the bottom plate (Brent's method in z)."""
+        from scipy.optimize import brentq
+
         p = self.params
         if float(law.yield_stress(self.pressure_at(0.0))) < tau:
             return 0.0
-        lo, hi = 0.0, p.gap
-        for _ in range(100):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if float(law.yield_stress(self.pressure_at(mid))) >= tau else (lo, mid)
-        return hi
+        if float(law.yield_stress(self.pressure_at(p.gap))) >= tau:
+            return p.gap
+        return brentq(lambda z: float(law.yield_stress(self.pressure_at(z))) - tau, 0.0, p.gap,
+                      xtol=1e-15 * p.gap, rtol=1e-15)
 
     def _flux(self, law, tau) -> float:
         """int_0^H gd(tau, P(z)) dz, i.e. the top-plate velocity that the stress tau drives."""
@@ -196,7 +200,7 @@ class SimpleShear(Geometry):
     def exact_profile(self, rheology, z):
         """Exact steady u(z) [m/s]: the flow-curve profile at the uniform stress (imposed, or the one
         that carries V); None where the law has no inverse flow curve or no rate carries the stress."""
-        p, law = self.params, unregularised(rheology)
+        p, law = self.params, rheology.unregularised()
         z = np.asarray(z, float)
         if self.rate_controlled and not p.gravity:
             return p.wall_velocity * z / p.gap
@@ -210,45 +214,33 @@ class SimpleShear(Geometry):
         return integrate_from(zy, lambda s: law.shear_rate(np.full(s.shape, tau), self.pressure_at(s)),
                               np.maximum(z, zy))
 
-    def _exact_result(self, rheology, z, u, rate, tau, P, reduction) -> Result:
-        from ..solvers.base import cell_fields
-
-        shape = z.shape
-        problem = Problem(axes=(Axis("z", np.linspace(0.0, self.params.gap, shape[0] + 1)),),
-                          boundaries={}, pressure=self.pressure_at, body_force=0.0, rheology=rheology,
-                          material=self.material)
-        fields = cell_fields(problem, u, rate, P)
-        # the stress is known exactly (uniform); cell_fields would recompute it from the regularised law
-        yield_stress = rheology.yield_stress(P)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            fields.update(shear_stress=tau, friction=tau / P, viscosity=np.where(rate > 0, tau / rate, np.inf),
-                          yielded=((tau > yield_stress) if np.any(yield_stress > 0) else rate > 0).astype(np.int8))
-        result = Result(mesh={"z": z}, fields=fields, converged=True, iterations=0,
-                        residual_history=np.array([]),
-                        attrs={"reduction": reduction, "method": "exact (flow curve of the law, unregularised)",
-                               "linear_solves": 0,
-                               "regularization": "none (exact)"})
-        result.diagnostics, result.profiles = self._state(rheology, result)
-        return result
-
     # -- diagnostics --------------------------------------------------------------------------------
+
+    observable_units = {"wall_velocity": "m/s"}
+
+    def observables(self, problem, fields):
+        """``wall_velocity`` [m/s]: imposed (rate-controlled), or the top cell's value extrapolated to
+        the plate with the rate the flow curve gives there (stress-controlled)."""
+        p = self.params
+        if self.rate_controlled:
+            return {"wall_velocity": p.wall_velocity}
+        rate = problem.rheology.unregularised().shear_rate(p.shear_stress, self.pressure_at(p.gap))
+        return {"wall_velocity": float(fields["u"][-1] + 0.5 * problem.axes[0].widths[-1] * rate)}
 
     def diagnostics(self, problem, result):
         d, profiles = self._state(problem.rheology, result)
         u = result.u
-        if self.rate_controlled:
-            d["wall_velocity"] = self.params.wall_velocity
-        else:  # the top cell's value extrapolated to the plate with the rate the flow curve gives there
-            rate = unregularised(problem.rheology).shear_rate(self.params.shear_stress, self.pressure_at(self.params.gap))
-            d["wall_velocity"] = float(u[-1] + 0.5 * problem.axes[0].widths[-1] * rate)
         exact = problem.exact(problem.cell_coords()) if problem.exact else None
         if exact is not None and np.all(np.isfinite(exact)):
             norm = np.linalg.norm(exact)
             d["l2_error"] = float(np.linalg.norm(u - exact) / norm) if norm > 0 else float(np.linalg.norm(u))
             profiles["u_exact"] = exact
-            result.units["u_exact"] = "m/s"
+            result.units["/diagnostics/u_exact"] = "m/s"
             if self.params.gravity and self.rate_controlled:
                 d["wall_stress_exact"] = self.wall_stress(problem.rheology)
+        result.units.update({f"/diagnostics/{k}": u for k, u in (
+            ("gap", "m"), ("pressure", "Pa"), ("shear_stress", "Pa"), ("shear_rate", "1/s"),
+            ("wall_stress_exact", "Pa")) if k in d})
         return d, profiles
 
     def _state(self, rheology, result):

@@ -3,11 +3,15 @@
 A law maps the shear-rate magnitude ``|gd| = sqrt(gd_ij gd_ij / 2)`` [1/s] and the pressure ``P`` [Pa]
 to ``eta`` [Pa s], so that the deviatoric stress is ``tau_ij = eta gd_ij`` and ``|tau| = eta |gd|``
 (Jop, Forterre & Pouliquen, Nature 441, 727 (2006), eqs. 2-4). A Newton solver also needs
-``d eta / d|gd|``. Every array argument is broadcast; every method is vectorised.
+``d eta / d|gd|``, and exact 1-D profiles need the inverted flow curve ``|gd|(|tau|, P)``. Every array
+argument is broadcast; every method is vectorised.
 
 To add a law (see docs/plugins.md): subclass :class:`YieldStressLaw` (laws with a yield stress, which
-the configured regularisation bounds) or :class:`Rheology`, give it a pydantic ``Params`` model and
-register it under the ``rheoflow.rheologies`` entry point.
+the configured regularisation bounds; write ``yield_stress`` and ``rate_viscosity``) or
+:class:`Rheology` (write ``viscosity`` and ``yield_stress``), give it a pydantic ``Params`` model and
+register it under the ``rheoflow.rheologies`` entry point. Derivatives default to accurate finite
+differences and the inverse flow curve to a monotone root find (:mod:`.numerics`); override them
+where a closed form exists.
 """
 from __future__ import annotations
 
@@ -21,11 +25,13 @@ import numpy as np
 from pydantic import BaseModel
 
 from ..schema import Material
+from . import numerics
 from .regularization import NONE, Regularization
 
 
 class Rheology(ABC):
-    """A constitutive law. Subclasses set ``Params`` and implement the abstract methods."""
+    """A constitutive law. Subclasses set ``Params`` and implement the abstract methods (``viscosity``,
+    ``yield_stress``); the derivative and the inverse flow curve have numerical defaults."""
 
     Params: ClassVar[type[BaseModel]]
     needs_regularization: ClassVar[bool] = True
@@ -40,9 +46,11 @@ class Rheology(ABC):
     def viscosity(self, shear_rate: np.ndarray, pressure: np.ndarray) -> np.ndarray:
         """Effective (regularised) viscosity eta [Pa s]."""
 
-    @abstractmethod
     def viscosity_derivative(self, shear_rate: np.ndarray, pressure: np.ndarray) -> np.ndarray:
-        """d eta / d|gd| [Pa s^2], of the regularised viscosity."""
+        """d eta / d|gd| [Pa s^2], of the regularised viscosity. By default finite differences of
+        ``viscosity`` (:func:`.numerics.derivative`, about 1e-12 eta/|gd| on smooth laws); override
+        with the analytic derivative where it is cheap."""
+        return numerics.derivative(self.viscosity, shear_rate, pressure, self._rate_scale())
 
     @abstractmethod
     def yield_stress(self, pressure: np.ndarray) -> np.ndarray:
@@ -55,10 +63,38 @@ class Rheology(ABC):
         return math.inf
 
     def shear_rate(self, stress: np.ndarray, pressure: np.ndarray) -> np.ndarray:
-        """The unregularised flow curve inverted: |gd| [1/s] at which |tau| = ``stress``; 0 where
-        ``stress`` is at or below the yield stress, ``inf`` where no finite rate carries it.
-        Geometries use it for exact 1-D profiles; laws override it where a closed form exists."""
-        raise NotImplementedError(f"{self.name} has no inverse flow curve")
+        """The unregularised flow curve inverted: |gd| [1/s] >= 0 at which |tau| = ``stress``; 0 where
+        ``stress`` is at or below the yield stress, ``inf`` where no finite rate carries it (at or
+        beyond ``friction_limit() * P``, or where the curve stays below ``stress``). Geometries use it
+        for exact 1-D profiles. By default a monotone root find (:func:`.numerics.invert`) of
+        ``|tau|(|gd|) - tau_y = stress - tau_y``; laws override it where a closed form exists."""
+        law = self.unregularised()
+        stress, pressure = np.broadcast_arrays(np.asarray(stress, float), np.asarray(pressure, float))
+        excess = stress - law.yield_stress(pressure)
+        limit = self.friction_limit()
+        with np.errstate(invalid="ignore"):
+            beyond = stress >= (limit * pressure if math.isfinite(limit) else np.inf)
+        solve = (excess > 0) & ~beyond & np.isfinite(stress)
+        rate = np.where(excess > 0, np.inf, np.where(np.isnan(excess), np.nan, 0.0))
+        if solve.any():
+            rate[solve] = numerics.invert(law._flow_excess, excess[solve], pressure[solve])
+        return rate
+
+    def _rate_scale(self) -> float:
+        """The rate [1/s] below which a regularised viscosity stops varying (eps; 0 for ``none``)."""
+        return self.regularization.eps if self.regularization.kind != "none" else 0.0
+
+    def _flow_excess(self, shear_rate, pressure):
+        """|tau| - tau_y(P) [Pa] of this law (called on the unregularised copy): the curve the
+        default :meth:`shear_rate` inverts, increasing from 0 at |gd| = 0."""
+        return self.stress(shear_rate, pressure) - self.yield_stress(pressure)
+
+    def unregularised(self) -> "Rheology":
+        """A copy with the yield divergence left exact (regularisation ``none``, ``1/|gd|``): the flow
+        curve itself, as exact profiles and flow curves use it."""
+        exact = copy.copy(self)
+        exact.regularization = NONE
+        return exact
 
     def ill_posed(self, inertial_number: np.ndarray) -> np.ndarray | None:
         """Per point, True where the 2-D equations are ill posed (Barker et al., J. Fluid Mech. 779,
@@ -89,38 +125,22 @@ class Rheology(ABC):
 class YieldStressLaw(Rheology):
     """``eta = tau_y(P) r(|gd|) + eta_rate(|gd|, P)``, ``r`` the regularised ``1/|gd|``.
 
-    Subclasses give the yield stress and the bounded, rate-dependent part ``eta_rate``."""
+    Subclasses give the yield stress and the bounded, rate-dependent part ``eta_rate``; its
+    derivative defaults to finite differences and the inverse flow curve to a root find of
+    ``eta_rate(|gd|) |gd| = |tau| - tau_y`` (it increases monotonically in |gd| for every law
+    rheoflow accepts)."""
 
     @abstractmethod
     def rate_viscosity(self, shear_rate: np.ndarray, pressure: np.ndarray) -> np.ndarray:
         """The part of eta that stays finite as |gd| -> 0 [Pa s]."""
 
-    @abstractmethod
     def rate_viscosity_derivative(self, shear_rate: np.ndarray, pressure: np.ndarray) -> np.ndarray:
-        """d eta_rate / d|gd|."""
+        """d eta_rate / d|gd| [Pa s^2]; by default finite differences of ``rate_viscosity``."""
+        return numerics.derivative(self.rate_viscosity, shear_rate, pressure, self._rate_scale())
 
-    def shear_rate(self, stress, pressure):
-        """Inverse of ``tau_y + eta_rate(|gd|) |gd|`` by bracketing and bisection (it increases
-        monotonically in |gd| for every law rheoflow accepts)."""
-        stress, pressure = np.broadcast_arrays(np.asarray(stress, float), np.asarray(pressure, float))
-        excess = stress - self.yield_stress(pressure)
-        flowing = excess > 0
-
-        def over(gd):
-            return self.rate_viscosity(gd, pressure) * gd - excess
-
-        lo, hi = np.zeros(stress.shape), np.ones(stress.shape)
-        for _ in range(400):  # grow the bracket
-            short = flowing & (over(hi) < 0) & np.isfinite(hi)
-            if not short.any():
-                break
-            lo, hi = np.where(short, hi, lo), np.where(short, hi * 4.0, hi)
-        unbounded = flowing & (over(hi) < 0)
-        for _ in range(200):
-            mid = 0.5 * (lo + hi)
-            below = over(mid) < 0
-            lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
-        return np.where(flowing, np.where(unbounded, np.inf, 0.5 * (lo + hi)), 0.0)
+    def _flow_excess(self, shear_rate, pressure):
+        # the excess over the yield stress without the cancellation of tau_y r |gd| - tau_y
+        return self.rate_viscosity(shear_rate, pressure) * np.abs(shear_rate)
 
     def viscosity(self, shear_rate, pressure):
         return (self.yield_stress(pressure) * self.regularization.factor(shear_rate)

@@ -18,7 +18,6 @@ Laws that are a friction function ``mu(I)`` inherit :class:`FrictionLaw` and get
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
 
 
 def criterion(mu, nu):
@@ -39,6 +38,8 @@ def log_slope(friction, friction_derivative, inertial_number):
 def lower_root(friction, friction_derivative, lowest=1e-12, highest=1e3, samples=600) -> float | None:
     """I_1N: the smallest I in [lowest, highest] where C(I) changes sign from ill to well posed,
     found on a logarithmic scan and refined by Brent's method; None if C never drops to zero."""
+    from scipy.optimize import brentq  # here, not at import: start-up time of the CLI
+
     def c(i):
         return float(criterion(friction(i), log_slope(friction, friction_derivative, i)))
 

@@ -16,10 +16,14 @@ def fipy():
 
 
 def mesh_for(axes):
-    """A FiPy Grid1D or Grid2D with the cell widths of ``axes`` (x = axes[0], y = axes[1])."""
+    """A FiPy Grid1D or Grid2D with the cell widths of ``axes`` (x = axes[0], y = axes[1]), shifted to
+    their first faces (an annulus starts at its inner radius)."""
     fp = fipy()
     if len(axes) == 1:
-        return fp.Grid1D(dx=axes[0].widths)
-    if len(axes) == 2:
-        return fp.Grid2D(dx=axes[0].widths, dy=axes[1].widths)
-    raise ValueError(f"FiPy backend solves 1-D and 2-D problems, not {len(axes)}-D")
+        mesh = fp.Grid1D(dx=axes[0].widths)
+    elif len(axes) == 2:
+        mesh = fp.Grid2D(dx=axes[0].widths, dy=axes[1].widths)
+    else:
+        raise ValueError(f"FiPy backend solves 1-D and 2-D problems, not {len(axes)}-D")
+    origin = [a.faces[0] for a in axes]
+    return mesh + [[o] for o in origin] if any(origin) else mesh

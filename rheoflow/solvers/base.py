@@ -1,8 +1,13 @@
 """The ``Solver`` interface: ``solve(problem) -> Result``.
 
 A solver has a pydantic ``Params`` model (validated from the ``solver`` config section) and turns a
-:class:`~rheoflow.geometry.base.Problem` into a :class:`~rheoflow.result.Result` carrying the cell
-fields of the core contract and its convergence record. Register it under ``rheoflow.solvers``.
+:class:`~rheoflow.problem.Problem` into a :class:`~rheoflow.result.Result` carrying the cell fields of
+the core contract and its convergence record. It knows no scene: outer loops (an automatic depth, an
+inverse mode) are drivers (:mod:`rheoflow.drivers`) that call :meth:`Solver.solve`. A FiPy-based
+backend reuses the core: :class:`~rheoflow.solvers.system.System` (residual and block Jacobian),
+:mod:`~rheoflow.solvers.continuation`, :class:`~rheoflow.solvers.newton.Newton` and
+:func:`~rheoflow.solvers.results.build_result` (docs/plugins.md). Register it under
+``rheoflow.solvers``.
 """
 from __future__ import annotations
 
@@ -12,8 +17,9 @@ from typing import Annotated, ClassVar
 import numpy as np
 from pydantic import AfterValidator, BaseModel, Field
 
-from ..geometry.base import Problem
+from ..problem import Problem
 from ..result import Result
+from .results import cell_fields  # noqa: F401  (part of the solver-writer's interface)
 
 
 def _positive_cells(v):
@@ -31,35 +37,28 @@ Cells = Annotated[int | list[int] | None, AfterValidator(_positive_cells)]
 
 class Solver(ABC):
     Params: ClassVar[type[BaseModel]]
+    transient: ClassVar[bool] = False
+    """True for time-marching backends: scenes hand them their mesh problem even where a cheaper
+    steady reduction exists."""
 
     def __init__(self, params: BaseModel):
         self.params = params
 
     @abstractmethod
     def solve(self, problem: Problem, initial: np.ndarray | None = None) -> Result:
-        """Solve ``problem``; ``initial`` is a starting velocity of shape ``problem.shape``."""
+        """Solve ``problem``; ``initial`` is a starting velocity [m/s] of shape ``problem.shape``."""
 
     @property
     def name(self) -> str:
         return getattr(type(self), "registered_name", type(self).__name__)
 
 
-def cell_fields(problem: Problem, u: np.ndarray, shear_rate: np.ndarray, pressure: np.ndarray) -> dict:
-    """The core contract's cell fields from the velocity, the cell shear rate and the pressure.
+def linear_solver(name: str):
+    """The registered linear solver ``name`` (``rheoflow.linear_solvers``), instantiated."""
+    from ..errors import ConfigError
+    from ..registry import REGISTRIES
 
-    ``yielded`` uses the stress criterion ``|tau| > tau_y(P)`` (physics.md section 4), never a
-    strain-rate threshold; ``friction`` is ``|tau|/P`` and ``inertial_number`` ``|gd| d/sqrt(P/rho_s)``."""
-    law, m = problem.rheology, problem.material
-    eta = law.viscosity(shear_rate, pressure)
-    tau = eta * shear_rate
-    with np.errstate(divide="ignore", invalid="ignore"):
-        friction = np.where(pressure > 0, tau / pressure, np.nan)
-        inertial = np.where(pressure > 0, shear_rate * m.d / np.sqrt(pressure / m.rho_s), np.nan)
-    yield_stress = law.yield_stress(pressure)
-    yielded = (tau > yield_stress) if np.any(yield_stress > 0) else shear_rate > 0
-    fields = {"u": u, "pressure": pressure, "shear_rate": shear_rate, "inertial_number": inertial,
-              "friction": friction, "viscosity": eta, "shear_stress": tau, "yielded": yielded.astype(np.int8)}
-    ill_posed = law.ill_posed(inertial)  # None for laws that are not mu(I)-type
-    if ill_posed is not None:
-        fields["ill_posed"] = np.asarray(ill_posed).astype(np.int8)
-    return fields
+    try:
+        return REGISTRIES["linear_solver"].get(name)()
+    except ConfigError as exc:
+        raise ConfigError(f"solver.linear_solver: {exc}") from None

@@ -4,10 +4,14 @@ FiPy provides the mesh (Grid1D / Grid2D, graded where the geometry asks), the va
 boundary constraints and, for the Picard baseline, the terms and linear solver.
 Strategies (``solver.strategy``):
 
-- ``newton`` (default): exact Jacobian of the regularised discrete flux assembled from FiPy's mesh
-  connectivity (:mod:`rheoflow.solvers.operators`), line search, continuation in the regularisation
-  scale (:mod:`rheoflow.solvers.newton`).
+- ``newton`` (default): exact (block) Jacobian of the regularised discrete system assembled from FiPy's
+  mesh connectivity (:mod:`rheoflow.solvers.operators`, :mod:`rheoflow.solvers.system`), non-monotone
+  line search (:mod:`rheoflow.solvers.newton`), linear systems by ``solver.linear_solver``
+  (:mod:`rheoflow.solvers.linear`).
 - ``picard``: fixed-point viscosity on FiPy's DiffusionTerm (:mod:`rheoflow.solvers.picard`).
+
+Both run in one continuation loop in the regularisation scale (:mod:`rheoflow.solvers.continuation`)
+and return through one result builder (:mod:`rheoflow.solvers.results`).
 """
 from __future__ import annotations
 
@@ -19,10 +23,10 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..errors import ConfigError
-from ..geometry.base import Problem
+from ..problem import Problem
 from ..result import Result
 from ..schema import StrictModel
-from .base import Cells, CellsField, Solver, cell_fields
+from .base import Cells, CellsField, Solver, linear_solver
 
 
 class FipyParams(StrictModel):
@@ -41,6 +45,8 @@ class FipyParams(StrictModel):
     linearization: Literal["auto", "primal", "primal_dual"] = Field(
         "auto", description="Newton Jacobian: primal (exact), primal_dual (yield stress as a dual face "
                             "variable), auto = primal_dual for regularised yield-stress laws")
+    linear_solver: str = Field("superlu", description="linear solver of the Newton systems (a registered "
+                                                      "name: superlu, gmres_ilu, or a plugin's)")
 
     @model_validator(mode="after")
     def _decreasing(self):
@@ -63,14 +69,16 @@ class FipySteady(Solver):
     Params = FipyParams
 
     def solve(self, problem: Problem, initial: np.ndarray | None = None) -> Result:
-        from .newton import LINEAR_SOLVER as NEWTON_LU, PrimalDual, newton
-        from .operators import Discretization
         from ..progress import ProgressBar
-        from .picard import LINEAR_SOLVER as PICARD_LU, picard
+        from .continuation import continuation
+        from .newton import Newton, PrimalDual
+        from .picard import LINEAR_SOLVER as PICARD_LU, Picard
+        from .results import build_result, to_fipy_order
+        from .system import System
 
         p = self.params
         start = time.perf_counter()
-        disc = Discretization.build(problem)
+        system = System(problem)
         law = problem.rheology
         reg = law.regularization
         if reg.kind == "none":
@@ -79,7 +87,8 @@ class FipySteady(Solver):
             rate = problem.material.shear_rate_scale
             scales = continuation_schedule(reg.eps / rate, p.continuation)
             levels = [law.with_eps(s * rate) for s in scales]
-        u0 = np.zeros(len(disc.volumes)) if initial is None else _to_fipy_order(np.asarray(initial, float))
+        q0 = None if initial is None else system.momentum.from_velocity(to_fipy_order(np.asarray(initial, float)))
+        x0 = system.initial(q0, law)
         linearization = None
         if p.strategy == "newton":
             # yield-stress flows converge in about half the steps with the primal-dual Jacobian (heap
@@ -87,33 +96,31 @@ class FipySteady(Solver):
             applies = PrimalDual.applies(problem)
             if p.linearization == "primal_dual" and not applies:
                 raise ConfigError(f"solver.linearization: primal_dual needs a yield-stress law with a "
-                                  f"regularisation; {law.name} is not one")
+                                  f"regularisation on a single-field Cartesian problem; {law.name} here is not one")
             if applies and p.linearization != "primal":
-                linearization = PrimalDual(disc)
-            with ProgressBar(len(levels), label="rheoflow newton", enabled=None if p.progress else False) as bar:
-                u, rec = newton(disc, levels, u0, p.rtol, p.level_rtol, p.max_iterations or 200, p.line_search,
-                                linearization, progress=_reporter(bar, scales))
-            linear_solver = NEWTON_LU
+                linearization = PrimalDual(system.momentum)
+            linear = linear_solver(p.linear_solver)
+            iteration = Newton(system, linear, p.line_search, linearization)
+            settings = {"linear_solver": linear.describe(),
+                        "newton_linearization": linearization.name if linearization else "primal (exact Jacobian)"}
+            max_iterations = p.max_iterations or 200
         else:
-            u, rec = picard(disc, levels, u0, p.rtol, p.level_rtol, p.max_iterations or 20000)
-            linear_solver = PICARD_LU
-        fields = cell_fields(problem, u, disc.cell_shear_rate(u), disc.cell_pressure)
-        shape = problem.shape
-        result = Result(
-            mesh={a.name: a.centres for a in problem.axes},
-            fields={k: _from_fipy_order(v, shape) for k, v in fields.items()},
-            converged=rec.converged, iterations=rec.iterations,
-            residual_history=np.asarray(rec.history, float),
-            attrs={"solver": self.name, "strategy": p.strategy, "rtol": p.rtol, "level_rtol": p.level_rtol,
-                   "convergence_criterion": "relative residual |R|_2 / |R(u=0)|_2",
-                   "linear_solver": linear_solver, "linear_solves": rec.linear_solves,
-                   "newton_linearization": linearization.name if linearization else "primal (exact Jacobian)",
-                   "regularization": reg.describe(), "regularization_kind": reg.kind,
-                   "regularization_eps_per_s": reg.eps,
-                   "continuation_scales": np.asarray(scales, float), "residual_floor": rec.floor,
-                   "message": rec.message or ("converged to the round-off floor of the residual, above rtol"
-                                              if rec.floor_limited else "converged")},
-        )
+            if system.coupled or problem.coordinates.name != "cartesian":
+                raise ConfigError(f"solver.strategy: picard solves Cartesian single-field problems; {law.name} "
+                                  f"on {problem.coordinates.name} coordinates needs strategy: newton")
+            iteration = Picard(system)
+            settings = {"linear_solver": PICARD_LU}
+            max_iterations = p.max_iterations or 20000
+        with ProgressBar(len(levels), label=f"rheoflow {p.strategy}",
+                         enabled=None if p.progress else False) as bar:
+            x, rec = continuation(system, levels, x0, iteration, p.rtol, p.level_rtol, max_iterations,
+                                  progress=_reporter(bar, scales))
+        result = build_result(system, x, rec, {
+            "solver": self.name, "strategy": p.strategy, "rtol": p.rtol, "level_rtol": p.level_rtol,
+            "convergence_criterion": "relative residual |R|_2 / |R(u=0)|_2", **settings,
+            "continuation_scales": np.asarray(scales, float), "residual_floor": rec.floor,
+            "message": rec.message or ("converged to the round-off floor of the residual, above rtol"
+                                       if rec.floor_limited else "converged")})
         result.wall_time_s = time.perf_counter() - start
         return result
 
@@ -125,14 +132,3 @@ def _reporter(bar, scales):
         eps = f"eps {scales[k]:.0e} sqrt(g/d), " if scales else ""
         bar.update(k + done, f"level {k + 1}/{n} ({eps}iteration {rec.iterations}, residual {r:.1e})")
     return report
-
-
-def _from_fipy_order(values: np.ndarray, shape):
-    """FiPy numbers cells with the first axis fastest; results are indexed [i_axis0, i_axis1]."""
-    if shape is None or len(shape) == 1:
-        return np.asarray(values)
-    return np.asarray(values).reshape(shape[::-1]).T
-
-
-def _to_fipy_order(values: np.ndarray):
-    return values.T.reshape(-1) if values.ndim > 1 else values

@@ -10,9 +10,11 @@ variable-step BDF2 in time, Newton on each step and adaptive steps from a local 
 Stops at ``t_end``, or earlier at steady state: when the relative steady residual
 ``|R(u)|_2 / |R(0)|_2`` (the steady backend's convergence criterion, i.e. the acceleration relative to
 the driving force) falls below ``steady_rtol``. Every accepted step is recorded in ``Result.time``
-(``t``, ``dt``, ``surface_velocity``, ``flow_rate``, ``steady_residual``, ``newton_iterations``);
-``Result.snapshots`` holds ``u`` and ``shear_rate`` (and ``ill_posed`` for mu(I)-type laws) at the
-requested ``output_times``. In 2-D, cells in the ill-posed region of the law (Barker et al., J. Fluid
+(``t``, ``dt``, ``steady_residual``, ``newton_iterations``, and the scene's own observables, e.g.
+``surface_velocity`` and ``flow_rate``: the same definitions as its steady diagnostics, with the same
+units); ``Result.snapshots`` holds ``u`` and ``shear_rate`` (and ``ill_posed`` for mu(I)-type laws, and
+a law's extra fields) at the requested ``output_times``. A law's extra fields (a fluidity) are
+quasi-static: their equations hold at every step. In 2-D, cells in the ill-posed region of the law (Barker et al., J. Fluid
 Mech. 779, 794 (2015)) are reported and warned about: such transient results need a grid check.
 """
 from __future__ import annotations
@@ -25,11 +27,13 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, ValidationInfo, field_validator
 
-from ..geometry.base import Problem
+from ..problem import Problem
 from ..result import Result
 from ..schema import StrictModel
-from .base import Cells, CellsField, Solver, cell_fields
-from .fipy_steady import _from_fipy_order, _to_fipy_order
+from . import timestepping as ts
+from .base import Cells, CellsField, Solver
+from .continuation import Record
+from .results import system_fields, to_fipy_order, unknown_fields
 
 
 class IllPosedWarning(UserWarning):
@@ -68,113 +72,29 @@ class FipyTransient(Solver):
     """FiPy finite-volume transient solver: BDF2 or backward Euler, Newton per step, adaptive steps."""
 
     Params = FipyTransientParams
-    transient = True  # scenes with a cheaper steady reduction (simple shear) hand it their mesh problem
+    transient = True
 
     def solve(self, problem: Problem, initial: np.ndarray | None = None) -> Result:
         from ..progress import ProgressBar
-        from . import timestepping as ts
-        from .newton import LINEAR_SOLVER, newton
-        from .operators import Discretization
+        from .results import build_result
+        from .system import System
 
         p = self.params
         start = time.perf_counter()
-        disc = Discretization.build(problem)
-        law, shape = problem.rheology, problem.shape
-        mass = problem.material.rho * disc.volumes
-        order = ts.ORDER[p.scheme]
-        u = np.zeros(len(disc.volumes)) if initial is None else _to_fipy_order(np.asarray(initial, float))
-        ref = max(np.linalg.norm(disc.residual(np.zeros_like(u), law)), 1e-300)
-        top = _top_cells(shape)
-
-        times, states, steps = [0.0], [u], []  # the last accepted states (newest last), their steps
-        series = {k: [] for k in ("t", "dt", "surface_velocity", "flow_rate", "steady_residual",
-                                  "newton_iterations")}
-        snaps = {"t": [], "u": [], "shear_rate": [], "ill_posed": []}
-        pending = sorted(set(p.output_times))
-        stats = {"rejected_error": 0, "rejected_newton": 0, "linear_solves": 0}
-        ill_posed_max = 0.0
-
-        def record(t, u, dt, r, its):
-            for key, value in (("t", t), ("dt", dt), ("surface_velocity", float(np.max(u[top]))),
-                               ("flow_rate", float(np.sum(u * disc.volumes))), ("steady_residual", r),
-                               ("newton_iterations", its)):
-                series[key].append(value)
-
-        def snapshot(t, u):
-            nonlocal ill_posed_max
-            f = cell_fields(problem, u, disc.cell_shear_rate(u), disc.cell_pressure)
-            snaps["t"].append(t)
-            snaps["u"].append(_from_fipy_order(u, shape))
-            snaps["shear_rate"].append(_from_fipy_order(f["shear_rate"], shape))
-            if "ill_posed" in f:
-                snaps["ill_posed"].append(_from_fipy_order(f["ill_posed"], shape))
-                if problem.dimension == 2:
-                    ill_posed_max = max(ill_posed_max, float(np.mean(f["ill_posed"])))
-
-        t, dt = 0.0, p.dt_initial or 1e-6 * p.t_end
-        dt_max = p.dt_max or p.t_end / 10
-        r_steady = np.linalg.norm(disc.residual(u, law)) / ref
-        record(0.0, u, 0.0, r_steady, 0)
-        while pending and pending[0] <= 0.0:
-            snapshot(pending.pop(0), u)
-        steady = p.stop_at_steady and r_steady <= p.steady_rtol
-        message = "steady state at t = 0" if steady else ""
+        system = System(problem)
+        law = problem.rheology
+        q0 = None if initial is None else system.momentum.from_velocity(to_fipy_order(np.asarray(initial, float)))
+        march = March(system, law, p)
+        recorder = Recorder(system, sorted(set(p.output_times)))
+        x = system.initial(q0, law)
+        recorder.step(0.0, x, 0.0, march.steady_residual(x), 0)
         with ProgressBar(p.t_end, label="rheoflow t", enabled=None if p.progress else False) as bar:
-            while not steady and t < p.t_end * (1 - 1e-12):
-                if len(steps) >= p.max_steps:
-                    message = f"stopped after max_steps = {p.max_steps} steps at t = {t:.6g} s"
-                    break
-                if dt < 1e-14 * max(t, p.t_end):
-                    message = f"time step underflow at t = {t:.6g} s (dt = {dt:.3g} s)"
-                    break
-                target = min([p.t_end] + pending)
-                h = min(dt, dt_max, target - t)
-                if target - t - h < 1e-9 * h:
-                    h = target - t
-                landing = h < min(dt, dt_max)
-                # backward Euler until BDF2 (and its error estimate, the predictor) has its history
-                k = max(1, min(order, len(states) - 1)) if p.adaptive else min(order, len(states))
-                a0, a1, a2 = ts.coefficients(k, h, steps[-1] if steps else None)
-                history = a1 * states[-1] + (a2 * states[-2] if k == 2 else 0.0)
-                estimate = p.adaptive and len(states) > k
-                guess = ts.predict(times[-(k + 1):], states[-(k + 1):], t + h) if estimate else states[-1]
-                step_op = ts.StepOperator(disc, mass, a0, history, h)
-                u_new, rec = newton(step_op, [law], guess, p.newton_rtol, p.newton_rtol,
-                                    p.newton_max_iterations, line_search=True)
-                stats["linear_solves"] += rec.linear_solves
-                if not rec.converged or not np.all(np.isfinite(u_new)):
-                    stats["rejected_newton"] += 1
-                    dt = 0.25 * h
-                    continue
-                if estimate:
-                    lte = ts.milne_factor(k, h, steps[::-1]) * (u_new - guess)
-                    err = ts.error_norm(lte, u_new, p.time_rtol, p.time_atol)
-                    if err > 1.0:
-                        stats["rejected_error"] += 1
-                        dt = ts.next_step(h, err, k)
-                        continue
-                    proposal = ts.next_step(h, err, k)
-                    dt = max(proposal, dt) if landing else proposal  # a step clipped to land keeps the proposal
-                elif not p.adaptive:
-                    dt = p.dt_initial or 1e-6 * p.t_end
-                t += h
-                times, states, steps = (times + [t])[-3:], (states + [u_new])[-3:], steps + [h]
-                r_steady = np.linalg.norm(disc.residual(u_new, law)) / ref
-                record(t, u_new, h, r_steady, rec.iterations)
-                while pending and pending[0] <= t * (1 + 1e-12):
-                    snapshot(pending.pop(0), u_new)
-                steady = p.stop_at_steady and r_steady <= p.steady_rtol
-                bar.update(t, note=f"dt {h:.2e} s, steady residual {r_steady:.1e}")
-        u = states[-1]
-        if steady and not message:
-            message = f"steady state (relative residual {r_steady:.2e} <= {p.steady_rtol:g}) at t = {t:.6g} s"
-        elif not message:
-            message = f"reached t_end = {p.t_end:g} s (steady residual {r_steady:.2e})"
+            x, t, message, steady = march.run(x, recorder, bar)
+            if steady or t >= p.t_end * (1 - 1e-12):
+                bar.update(p.t_end, note=message, force=True)  # a run that ended early ends the bar too
         finished = steady or t >= p.t_end * (1 - 1e-12)
-
-        fields = cell_fields(problem, u, disc.cell_shear_rate(u), disc.cell_pressure)
-        if problem.dimension == 2 and "ill_posed" in fields:
-            ill_posed_max = max(ill_posed_max, float(np.mean(fields["ill_posed"])))
+        fields_now = system_fields(system, x)
+        ill_posed_max = max(recorder.ill_posed_max, _ill_posed_fraction(problem, fields_now))
         notes = []
         if ill_posed_max > 0:
             note = (f"{law.name}: up to {100 * ill_posed_max:.1f}% of the cells were in the ill-posed region of "
@@ -182,37 +102,157 @@ class FipyTransient(Solver):
                     "refinement (see /fields/ill_posed, /snapshots/ill_posed)")
             warnings.warn(note, IllPosedWarning, stacklevel=2)
             notes.append(note)
-        n_steps = len(series["t"]) - 1
-        accepted = np.asarray(series["dt"][1:], float)
-        result = Result(
-            mesh={a.name: a.centres for a in problem.axes},
-            fields={k: _from_fipy_order(v, shape) for k, v in fields.items()},
-            converged=bool(finished), iterations=n_steps, residual_history=np.asarray(series["steady_residual"]),
-            attrs={"solver": self.name, "transient": True, "scheme": p.scheme, "adaptive": p.adaptive,
-                   "time_rtol": p.time_rtol, "time_atol": p.time_atol, "steady_rtol": p.steady_rtol,
-                   "newton_rtol": p.newton_rtol, "steps": n_steps,
-                   "rejected_steps_error": stats["rejected_error"], "rejected_steps_newton": stats["rejected_newton"],
-                   "dt_min": float(accepted.min()) if n_steps else math.nan,
-                   "dt_max": float(accepted.max()) if n_steps else math.nan,
-                   "t_final": t, "steady_state_reached": bool(steady),
-                   "convergence_criterion": "steady: relative residual |R|_2 / |R(u=0)|_2; residual_history "
-                                            "holds it after every accepted step",
-                   "linear_solver": LINEAR_SOLVER, "linear_solves": stats["linear_solves"],
-                   "regularization": law.regularization.describe(),
-                   "regularization_kind": law.regularization.kind,
-                   "regularization_eps_per_s": law.regularization.eps,
-                   "ill_posed_fraction_max": ill_posed_max, "message": message},
-        )
-        result.time = {k: np.asarray(v, float) for k, v in series.items()}
-        result.units["flow_rate"] = "m^2/s" if problem.dimension == 1 else "m^3/s"  # integral of u over the domain
-        result.snapshots = {k: np.asarray(v) for k, v in snaps.items() if len(v)}
+        accepted = np.asarray(recorder.series["dt"][1:], float)
+        n_steps = len(accepted)
+        rec = Record(iterations=n_steps, linear_solves=march.stats["linear_solves"],
+                     history=list(recorder.series["steady_residual"]), converged=bool(finished), message=message)
+        result = build_result(system, x, rec, {
+            "solver": self.name, "transient": True, "scheme": p.scheme, "adaptive": p.adaptive,
+            "time_rtol": p.time_rtol, "time_atol": p.time_atol, "steady_rtol": p.steady_rtol,
+            "newton_rtol": p.newton_rtol, "steps": n_steps,
+            "rejected_steps_error": march.stats["rejected_error"],
+            "rejected_steps_newton": march.stats["rejected_newton"],
+            "dt_min": float(accepted.min()) if n_steps else math.nan,
+            "dt_max": float(accepted.max()) if n_steps else math.nan,
+            "t_final": t, "steady_state_reached": bool(steady),
+            "convergence_criterion": "steady: relative residual |R|_2 / |R(u=0)|_2; residual_history "
+                                     "holds it after every accepted step",
+            "linear_solver": march.linear.describe(), "ill_posed_fraction_max": ill_posed_max,
+            "message": message})
+        result.time = {k: np.asarray(v, float) for k, v in recorder.series.items()}
+        result.units.update(recorder.units())
+        result.snapshots = recorder.snapshots()
+        result.units.update({f"/snapshots/{k}": ("s" if k == "t" else result.units.get(f"/fields/{k}", "1"))
+                             for k in result.snapshots})
         if notes:
             result.attrs["transient_notes"] = "; ".join(notes)
         result.wall_time_s = time.perf_counter() - start
         return result
 
 
-def _top_cells(shape):
-    """FiPy indices of the cells along the ``<last axis>_max`` side (free surface or top plate)."""
-    index = np.arange(int(np.prod(shape)))
-    return index if len(shape) == 0 else _from_fipy_order(index, shape)[..., -1].ravel()
+def _ill_posed_fraction(problem, fields) -> float:
+    if problem.dimension == 2 and "ill_posed" in fields:
+        return float(np.mean(fields["ill_posed"]))
+    return 0.0
+
+
+class Recorder:
+    """What a transient run keeps: one row of series per accepted step, snapshots at output times.
+
+    The series are the scene's observables (:meth:`Problem.observe`, the definitions its steady
+    diagnostics use) plus the controller's own (``t``, ``dt``, ``steady_residual``,
+    ``newton_iterations``)."""
+
+    CORE_UNITS = {"t": "s", "dt": "s", "steady_residual": "1", "newton_iterations": "1"}
+
+    def __init__(self, system, output_times):
+        self.system = system
+        self.pending = list(output_times)
+        self.series = {k: [] for k in self.CORE_UNITS}
+        self._snaps: dict[str, list] = {"t": []}
+        self.ill_posed_max = 0.0
+
+    def units(self) -> dict:
+        observed = self.system.problem.observables
+        units = {**self.CORE_UNITS, **(dict(observed.units) if observed else {})}
+        return {f"/time/{k}": units.get(k, "1") for k in self.series}
+
+    def step(self, t, x, dt, r_steady, newton_iterations):
+        observed = self.system.problem.observe(unknown_fields(self.system, x))
+        for key, value in (("t", t), ("dt", dt), ("steady_residual", r_steady),
+                           ("newton_iterations", newton_iterations), *observed.items()):
+            self.series.setdefault(key, []).append(float(value))
+        while self.pending and self.pending[0] <= t * (1 + 1e-12):
+            self.snapshot(self.pending.pop(0), x)
+
+    def snapshot(self, t, x):
+        fields = system_fields(self.system, x)
+        self._snaps["t"].append(t)
+        for name in ("u", "shear_rate", "ill_posed", *self.system.names[1:]):
+            if name in fields:
+                self._snaps.setdefault(name, []).append(fields[name])
+        self.ill_posed_max = max(self.ill_posed_max, _ill_posed_fraction(self.system.problem, fields))
+
+    def snapshots(self) -> dict:
+        return {k: np.asarray(v) for k, v in self._snaps.items() if len(v)}
+
+
+class March:
+    """The step controller: implicit BDF steps solved by Newton, accepted or retried on the local error."""
+
+    def __init__(self, system, law, p):
+        from .base import linear_solver
+
+        self.system, self.law, self.p = system, law, p
+        self.mass = system.problem.material.rho * system.mass
+        self.order = ts.ORDER[p.scheme]
+        self.ref = system.reference_norm(law)
+        self.linear = linear_solver(getattr(p, "linear_solver", "superlu"))
+        self.stats = {"rejected_error": 0, "rejected_newton": 0, "linear_solves": 0}
+        n = system.n_cells
+        self.velocity = slice(0, n)  # the local error is measured on the velocity (extra fields are quasi-static)
+
+    def steady_residual(self, x) -> float:
+        return float(np.linalg.norm(self.system.residual(x, self.law)) / self.ref)
+
+    def run(self, x, recorder, bar):
+        """March from ``x`` at t = 0; returns the last state, its time, a message and whether steady."""
+        from .newton import solve_newton
+
+        p, law = self.p, self.law
+        times, states, steps = [0.0], [x], []  # the last accepted states (newest last), their steps
+        pending = recorder.pending
+        t, dt = 0.0, p.dt_initial or 1e-6 * p.t_end
+        dt_max = p.dt_max or p.t_end / 10
+        r_steady = self.steady_residual(x)
+        steady = p.stop_at_steady and r_steady <= p.steady_rtol
+        message = "steady state at t = 0" if steady else ""
+        while not steady and t < p.t_end * (1 - 1e-12):
+            if len(steps) >= p.max_steps:
+                message = f"stopped after max_steps = {p.max_steps} steps at t = {t:.6g} s"
+                break
+            if dt < 1e-14 * max(t, p.t_end):
+                message = f"time step underflow at t = {t:.6g} s (dt = {dt:.3g} s)"
+                break
+            target = min([p.t_end] + pending)
+            h = min(dt, dt_max, target - t)
+            if target - t - h < 1e-9 * h:
+                h = target - t
+            landing = h < min(dt, dt_max)
+            # backward Euler until BDF2 (and its error estimate, the predictor) has its history
+            k = max(1, min(self.order, len(states) - 1)) if p.adaptive else min(self.order, len(states))
+            a0, a1, a2 = ts.coefficients(k, h, steps[-1] if steps else None)
+            history = a1 * states[-1] + (a2 * states[-2] if k == 2 else 0.0)
+            estimate = p.adaptive and len(states) > k
+            guess = ts.predict(times[-(k + 1):], states[-(k + 1):], t + h) if estimate else states[-1]
+            step_op = ts.StepOperator(self.system, self.mass, a0, history, h)
+            x_new, rec = solve_newton(step_op, [law], guess, p.newton_rtol, p.newton_rtol,
+                                      p.newton_max_iterations, line_search=True, linear=self.linear)
+            self.stats["linear_solves"] += rec.linear_solves
+            if not rec.converged or not np.all(np.isfinite(x_new)):
+                self.stats["rejected_newton"] += 1
+                dt = 0.25 * h
+                continue
+            if estimate:
+                v = self.velocity
+                lte = ts.milne_factor(k, h, steps[::-1]) * (x_new[v] - guess[v])
+                err = ts.error_norm(lte, x_new[v], p.time_rtol, p.time_atol)
+                if err > 1.0:
+                    self.stats["rejected_error"] += 1
+                    dt = ts.next_step(h, err, k)
+                    continue
+                proposal = ts.next_step(h, err, k)
+                dt = max(proposal, dt) if landing else proposal  # a step clipped to land keeps the proposal
+            elif not p.adaptive:
+                dt = p.dt_initial or 1e-6 * p.t_end
+            t += h
+            times, states, steps = (times + [t])[-3:], (states + [x_new])[-3:], steps + [h]
+            r_steady = self.steady_residual(x_new)
+            recorder.step(t, x_new, h, r_steady, rec.iterations)
+            steady = p.stop_at_steady and r_steady <= p.steady_rtol
+            bar.update(t, note=f"dt {h:.2e} s, steady residual {r_steady:.1e}")
+        if steady and not message:
+            message = f"steady state (relative residual {r_steady:.2e} <= {p.steady_rtol:g}) at t = {t:.6g} s"
+        elif not message:
+            message = f"reached t_end = {p.t_end:g} s (steady residual {r_steady:.2e})"
+        return states[-1], t, message, steady

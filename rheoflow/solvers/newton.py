@@ -1,149 +1,80 @@
-"""Newton's method with backtracking line search and continuation in the regularisation scale.
+"""Newton's method with a non-monotone backtracking line search: one iteration of the steady core.
 
-For each scale ``eps_k`` of a decreasing schedule (a few large steps, e.g. 1e-1, 1e-3, 1e-5, target,
-in units of sqrt(g/d)), solve ``R(u; eps_k) = 0`` from the previous level's answer:
-
-    J(u) du = -R(u),    u <- u + alpha du,
-
-with ``alpha`` halved until the Armijo condition ``|R(u + alpha du)| <= (1 - 1e-4 alpha) |R|_ref``
-holds (Dennis & Schnabel, Numerical Methods for Unconstrained Optimization, 1983, sect. 6.3), where
-``|R|_ref`` is the largest of the last ``MEMORY`` residuals: the non-monotone rule of Grippo,
-Lampariello & Lucidi (SIAM J. Numer. Anal. 23, 707 (1986)). Across the kink of a non-smooth
-regularisation (the cap) the residual norm must rise for a step or two on the way down; a monotone
-rule crawled there for hundreds of steps (Bingham film, 1600 cells: 200+ against 40).
-Intermediate levels stop at a loose tolerance; the last at ``rtol``. Convergence is measured by the
-relative residual ``|R|_2 / |R_ref|_2``, ``R_ref`` the residual of ``u = 0`` (the driving forces).
-Where ``rtol`` lies below the round-off floor of the residual (a moving rigid plug), an iteration
-that stalls (less than halves the residual) beneath that floor ends the level as converged, and the
-record says so (:func:`stalled_at_floor`).
-Linear systems are factorised by SuperLU with the ``MMD_AT_PLUS_A`` ordering, which suits these
-structurally symmetric matrices better than the default COLAMD (physics.md section 9).
+At each iteration solve ``J(x) dx = -R(x)`` with the configured linear solver
+(:mod:`rheoflow.solvers.linear`) and set ``x <- x + alpha dx``, with ``alpha`` halved until the Armijo
+condition ``|R(x + alpha dx)| <= (1 - 1e-4 alpha) |R|_ref`` holds (Dennis & Schnabel, Numerical Methods
+for Unconstrained Optimization, 1983, sect. 6.3), where ``|R|_ref`` is the largest of the last
+``MEMORY`` residuals: the non-monotone rule of Grippo, Lampariello & Lucidi (SIAM J. Numer. Anal. 23,
+707 (1986)). Across the kink of a non-smooth regularisation (the cap) the residual norm must rise for a
+step or two on the way down; a monotone rule crawled there for hundreds of steps (Bingham film, 1600
+cells: 200+ against 40). The continuation loop around it is :mod:`rheoflow.solvers.continuation`.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
-PERMC_SPEC = "MMD_AT_PLUS_A"
+from ..problem import Cartesian
+from ..rheology.base import YieldStressLaw
+from .linear import LinearSolver, SuperLU
+from .operators import FluxJacobian  # noqa: F401  (re-exported: the assembly of every linearisation)
+
 MEMORY = 8  # residuals the non-monotone line search compares against
-LINEAR_SOLVER = f"scipy.sparse.linalg.splu (SuperLU, permc_spec={PERMC_SPEC})"
+LINEAR_SOLVER = SuperLU.name
 
 
-@dataclass
-class Record:
-    """What an iteration cost: nonlinear iterations, linear solves, residual after each iteration."""
+class Newton:
+    """One Newton iteration on ``system`` (anything with ``residual`` and ``residual_and_jacobian``).
 
-    iterations: int = 0
-    linear_solves: int = 0
-    history: list = field(default_factory=list)
-    converged: bool = False
-    message: str = ""
-    floor: float = 0.0  # relative residual round-off can produce, at the end
-    floor_limited: bool = False
+    ``linearization`` (default: the exact Jacobian of ``system``) supplies
+    ``residual_and_jacobian(x, law)`` and is told of every accepted step through
+    ``accept(dx, alpha)``, e.g. :class:`PrimalDual`."""
 
+    unit = "Newton iterations"
+    stall_reduction = 0.5
 
-def stalled_at_floor(rec, disc, u, law, ref, r, r_before, reduction=0.5) -> bool:
-    """True when the residual ``r`` no longer falls (above ``reduction`` times ``r_before``: half for
-    Newton, whose steps square the residual; no decrease at all for a linearly converging Picard)
-    and lies beneath the round-off floor of :meth:`Discretization.residual_floor`: the solution is
-    as exact as the arithmetic allows."""
-    rec.floor = disc.residual_floor(u, law) / ref
-    if r <= rec.floor and r > reduction * r_before:
-        rec.floor_limited = True
-        return True
-    return False
+    def __init__(self, system, linear: LinearSolver | None = None, line_search: bool = True,
+                 linearization=None):
+        self.system = system
+        self.linear = linear or SuperLU()
+        self.line_search = line_search
+        self.linearization = linearization
+        self._linearize = linearization.residual_and_jacobian if linearization else system.residual_and_jacobian
 
+    def start(self, x, law) -> float:
+        self.R, self.J = self._linearize(x, law)
+        r = float(np.linalg.norm(self.R))
+        self.recent = [r]
+        return r
 
-def reference_norm(disc, rheology) -> float:
-    return max(np.linalg.norm(disc.residual(np.zeros(len(disc.volumes)), rheology)), 1e-300)
-
-
-def solve_lu(J, rhs):
-    return spla.splu(J, permc_spec=PERMC_SPEC).solve(rhs)
-
-
-def newton(disc, levels, u, rtol, level_rtol, max_iterations, line_search=True,
-           linearization=None, progress=None) -> tuple[np.ndarray, Record]:
-    """Solve on each rheology of ``levels`` in turn (the last is the target). ``linearization``
-    (default: the exact primal Jacobian of ``disc``) supplies ``residual_and_jacobian(u, law)`` and
-    is told of every accepted step through ``accept(du, alpha)``, e.g. :class:`PrimalDual`.
-    ``progress(level, levels, residual, tolerance, record)`` is called after every iteration."""
-    rec = Record()
-    ref = reference_norm(disc, levels[0])
-    linearize = linearization.residual_and_jacobian if linearization else disc.residual_and_jacobian
-    for k, law in enumerate(levels):
-        tol = rtol if k == len(levels) - 1 else max(rtol, level_rtol)
-        R, J = linearize(u, law)
-        r = np.linalg.norm(R) / ref
-        recent = [r]
-        while r > tol:
-            if rec.iterations >= max_iterations:
-                rec.message = f"no convergence in {max_iterations} Newton iterations (residual {r:.2e})"
-                return u, rec
-            du = solve_lu(J, -R)
-            rec.linear_solves += 1
-            alpha = 1.0
-            r_merit = max(recent[-MEMORY:])  # non-monotone reference (Grippo et al. 1986)
-            while True:
-                trial = u + alpha * du
-                r_trial = np.linalg.norm(disc.residual(trial, law)) / ref
-                if not line_search or r_trial <= (1 - 1e-4 * alpha) * r_merit or alpha < 1e-6:
-                    break
-                alpha *= 0.5
-            u = trial
-            if linearization:
-                linearization.accept(du, alpha)
-            R, J = linearize(u, law)
-            r, r_before = np.linalg.norm(R) / ref, r
-            recent.append(r)
-            rec.iterations += 1
-            rec.history.append(r)
-            if progress:
-                progress(k, len(levels), r, tol, rec)
-            if r > tol and stalled_at_floor(rec, disc, u, law, ref, r, r_before):
+    def step(self, x, law):
+        dx = self.linear.solve(self.J, -self.R)
+        alpha = 1.0
+        r_merit = max(self.recent[-MEMORY:])  # non-monotone reference (Grippo et al. 1986)
+        while True:
+            trial = x + alpha * dx
+            r_trial = np.linalg.norm(self.system.residual(trial, law))
+            if not self.line_search or r_trial <= (1 - 1e-4 * alpha) * r_merit or alpha < 1e-6:
                 break
-    rec.converged = True
-    rec.floor = disc.residual_floor(u, levels[-1]) / ref
-    return u, rec
+            alpha *= 0.5
+        if self.linearization:
+            self.linearization.accept(dx, alpha)
+        self.R, self.J = self._linearize(trial, law)
+        r = float(np.linalg.norm(self.R))
+        self.recent.append(r)
+        return trial, r, 1
+
+
+def solve_newton(system, levels, x, rtol, level_rtol, max_iterations, line_search=True,
+                 linearization=None, progress=None, linear=None):
+    """Newton through the continuation ``levels`` (the transient steps call it with one level)."""
+    from .continuation import continuation
+
+    return continuation(system, levels, x, Newton(system, linear, line_search, linearization),
+                        rtol, level_rtol, max_iterations, progress)
 
 
 # -- the primal-dual linearisation of a yield-stress law ---------------------------------------------
-
-class FluxJacobian:
-    """``J = sum_k D diag(c_k) G_k`` for face coefficients ``c`` (dim, n_faces), ``c_k`` the
-    derivative of the face flux by the k-th component of the face gradient.
-
-    The sparsity pattern is fixed by the mesh, so it is built once; each assembly is then two sparse
-    mat-vecs into the CSC data array instead of a chain of sparse products."""
-
-    def __init__(self, disc):
-        nf, nc = disc.n_faces, len(disc.volumes)
-        Dc = disc.D.tocoo()
-        triples = []
-        for k in range(disc.dim):
-            Gk = disc.G[k * nf:(k + 1) * nf].tocsr()
-            counts = np.diff(Gk.indptr)[Dc.col]
-            which = np.repeat(np.arange(Dc.nnz), counts)
-            first = np.cumsum(counts) - counts
-            at = Gk.indptr[Dc.col][which] + np.arange(len(which)) - first[which]
-            # int64: the (row, column) keys j * nc + i overflow int32 beyond about 46,000 cells
-            triples.append((Dc.row[which].astype(np.int64), Gk.indices[at].astype(np.int64), Dc.col[which],
-                            Dc.data[which] * Gk.data[at]))
-        keys = np.concatenate([j * nc + i for i, j, _, _ in triples])  # column-major: CSC order
-        pattern = np.unique(keys)
-        self.indices = (pattern % nc).astype(np.int32)
-        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(pattern // nc, minlength=nc))]).astype(np.int32)
-        self.shape = (nc, nc)
-        self.maps = [sp.csr_matrix((v, (np.searchsorted(pattern, j * nc + i), f)), shape=(len(pattern), nf))
-                     for i, j, f, v in triples]
-
-    def assemble(self, c) -> sp.csc_matrix:
-        data = sum(m @ ck for m, ck in zip(self.maps, c))
-        return sp.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
-
 
 class PrimalDual:
     """Newton linearisation with the yield stress as a dual face variable.
@@ -168,15 +99,13 @@ class PrimalDual:
 
     def __init__(self, disc):
         self.disc = disc
-        self.flux_jacobian = FluxJacobian(disc)
         self.w = None
 
     @staticmethod
     def applies(problem) -> bool:
-        from ..rheology.base import YieldStressLaw
-
         law = problem.rheology
-        return isinstance(law, YieldStressLaw) and law.regularization.kind != "none"
+        return (isinstance(law, YieldStressLaw) and law.regularization.kind != "none"
+                and not problem.equations and isinstance(problem.coordinates, Cartesian))
 
     def residual_and_jacobian(self, u, law):
         d = self.disc
@@ -194,8 +123,9 @@ class PrimalDual:
         wn = np.einsum("kf,kf->f", d.normals, self.w)
         c = d.areas * ((tau_y * r + eta_rate) * d.normals + (deta_rate * gn + dr / r * wn) * unit)
         self._state = (g, unit, tau_y, r, dr)
-        R = d.D @ (d.areas * (tau_y * r + eta_rate) * gn) + d.force
-        return R, self.flux_jacobian.assemble(c)
+        R = d.D @ (d.areas * (tau_y * r + eta_rate) * gn) + d.force - d.robin * u
+        J = d.flux_jacobian.assemble(c)
+        return R, (J - sp.diags(d.robin)).tocsc() if d.robin.any() else J
 
     def accept(self, du, alpha):
         if alpha < self.RESTART_BELOW:

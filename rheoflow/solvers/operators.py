@@ -1,19 +1,28 @@
-"""Finite-volume operators of the reduced problem ``div(eta(|g|, P) g) + f = 0``, ``g = grad u``.
+"""Finite-volume operators of one field of a :class:`~rheoflow.problem.Problem`.
+
+The momentum equation is ``div(w eta(|gd|, P) g) + w_f f = 0`` with ``g = grad q`` the gradient of
+the unknown ``q`` and ``|gd| = s |g|``. In Cartesian coordinates ``q = u`` and ``w = w_f = s = 1``; in
+cylindrical coordinates (azimuthal velocity, docs/physics.md section 11) ``q = omega = u/r``, the flux
+weight is ``w = r^3``, the force weight ``w_f = r^2``, the mass weight ``r^3`` and the strain-rate
+stretch ``s = r``. A scalar field of a law (a fluidity) is a plain scalar, with weight ``r`` in
+cylindrical coordinates.
 
 Cell-centred finite volumes on an orthogonal FiPy mesh (uniform or graded). With face unit normal
 ``n`` (pointing out of the face's first cell), area ``A`` and the face gradient ``g_f``:
 
-- normal part ``n.g = (u_1 - u_0)/d_01`` (two-point, the same flux FiPy's DiffusionTerm uses), or
-  ``(u_wall - u_0)/d_0f`` on a Dirichlet face, or 0 on a zero-flux face (a ``stress`` face, kind of
-  ``Boundary("stress", tau)``, is zero-flux plus its known traction flux ``A tau`` in the force);
+- normal part ``n.g = (q_1 - q_0)/d_01`` (two-point, the same flux FiPy's DiffusionTerm uses), or
+  ``(q_wall - q_0)/d_0f`` on a :class:`~rheoflow.problem.Wall` face, or 0 on the other boundary faces,
+  whose flux is known (``Free``: 0; ``Traction``: ``A w tau / s``) or linear in the cell value
+  (``Robin``: ``A w k (q_inf - q_0) / s``);
 - tangential part: the distance-weighted average of the two cells' Green-Gauss gradients, projected on
-  the face (zero on a wall, whose value is constant along it);
-- residual ``R_c = sum_f s_cf A_f eta(|g_f|, P_f) (n.g_f) + f V_c``, ``s_cf = +1`` on the first cell.
+  the face (zero on a wall, whose value is fixed along it);
+- residual ``R_c = sum_f s_cf A_f w_f eta_f (n.g_f) + (boundary fluxes) + w_f f V_c``.
 
-Every face gradient is affine in ``u``: ``g = G u + g_wall``. The exact Jacobian of the flux,
-``A [eta n + (d eta/d|g|) (n.g) g / |g|]`` per face, times ``G``, gives the full (9-point in 2-D)
-Newton matrix ``J = D M G``: the cross terms that FiPy's tensor DiffusionTerm would treat explicitly
-are inside it. Everything here is plain scipy.sparse built from FiPy's mesh connectivity.
+Every face gradient is affine in ``q``: ``g = G q + g_wall``. The derivative of the face flux by the
+k-th gradient component, ``c_k = A w [eta n_k + (d eta/d|gd|) s (n.g) g_k / |g|]``, gives the full
+(9-point in 2-D) Newton matrix ``J = sum_k D diag(c_k) G_k`` (:class:`FluxJacobian`, the one assembly
+path of every linearisation): the cross terms that FiPy's tensor DiffusionTerm would treat
+explicitly are inside it. Everything here is plain scipy.sparse built from FiPy's mesh connectivity.
 """
 from __future__ import annotations
 
@@ -22,42 +31,72 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from ..geometry.base import Problem
+from ..problem import Cylindrical, FieldSpec, Problem
 from . import _fipy
 
 _TINY = 1e-300
 
 
-def _side_masks(mesh, dim):
-    names = [("facesLeft", "facesRight"), ("facesBottom", "facesTop")]
-    return {f"{axis}_{end}": np.asarray(getattr(mesh, names[k][j]).value, dtype=bool)
-            for k, axis in enumerate(dim) for j, end in enumerate(("min", "max"))}
+def _side_masks(mesh, names):
+    sides = [("facesLeft", "facesRight"), ("facesBottom", "facesTop")]
+    return {f"{axis}_{end}": np.asarray(getattr(mesh, sides[k][j]).value, dtype=bool)
+            for k, axis in enumerate(names) for j, end in enumerate(("min", "max"))}
+
+
+@dataclass(frozen=True)
+class Metric:
+    """Coordinate weights per face and per cell (all ones in Cartesian coordinates)."""
+
+    flux: np.ndarray  # w on faces
+    stretch_face: np.ndarray  # s on faces: |gd| = s |g|
+    stretch_cell: np.ndarray
+    force: np.ndarray  # w_f on cells
+    mass: np.ndarray  # on cells
+    scale_cell: np.ndarray  # u = scale q on cells
+    scale_face: np.ndarray
+
+    @classmethod
+    def build(cls, problem: Problem, spec: FieldSpec, xf, xc) -> "Metric":
+        nf, nc = xf.shape[1], xc.shape[1]
+        one_f, one_c = np.ones(nf), np.ones(nc)
+        if not isinstance(problem.coordinates, Cylindrical):
+            return cls(one_f, one_f, one_c, one_c, one_c, one_c, one_f)
+        r_f, r_c = np.abs(xf[0]), np.abs(xc[0])
+        if not spec.velocity:  # a scalar field: div(r grad q) in the (r, z) plane
+            return cls(r_f, one_f, one_c, r_c, r_c, one_c, one_f)
+        return cls(r_f**3, r_f, r_c, r_c**2, r_c**3, r_c, r_f)
 
 
 @dataclass
 class Discretization:
-    """The mesh and the sparse operators of one :class:`Problem`."""
+    """The mesh and the sparse operators of one field of a :class:`Problem` (the velocity by default)."""
 
     problem: Problem
+    spec: FieldSpec
     mesh: object
+    metric: Metric
     G: sp.csr_matrix  # (dim * n_faces, n_cells): face gradients, component-major
-    g_wall: np.ndarray  # (dim, n_faces): the affine part from wall velocities
+    g_wall: np.ndarray  # (dim, n_faces): the affine part from wall values
     D: sp.csr_matrix  # (n_cells, n_faces): signed face-to-cell sum
     normals: np.ndarray  # (dim, n_faces)
-    areas: np.ndarray
-    volumes: np.ndarray
+    areas: np.ndarray  # A w: face areas times the flux weight
+    volumes: np.ndarray  # cell volumes (of the Cartesian (y, z) or (r, z) plane)
     face_pressure: np.ndarray
     cell_pressure: np.ndarray
-    force: np.ndarray  # f V_c
+    force: np.ndarray  # w_f f V_c plus the known boundary fluxes
     Gc: sp.csr_matrix  # (dim * n_cells, n_cells): cell (Green-Gauss) gradients
     gc_wall: np.ndarray
     dirichlet: np.ndarray  # face mask
-    wall_value: np.ndarray  # u on Dirichlet faces
+    wall_value: np.ndarray  # q on Dirichlet faces
     Gn: sp.csr_matrix  # (n_faces, n_cells): normal face gradient
     gn_wall: np.ndarray
+    Fv: sp.csr_matrix  # (n_faces, n_cells): face values, q_f = Fv q + fv_wall
+    fv_wall: np.ndarray
+    robin: np.ndarray  # per cell, the linear boundary flux coefficient: R += -robin * q
 
     @classmethod
-    def build(cls, problem: Problem) -> "Discretization":
+    def build(cls, problem: Problem, spec: FieldSpec | None = None) -> "Discretization":
+        spec = spec or problem.velocity
         mesh = _fipy.mesh_for(problem.axes)
         dim = problem.dimension
         names = [a.name for a in problem.axes]
@@ -67,22 +106,30 @@ class Discretization:
         c1 = np.asarray(np.ma.filled(ids[1], -1), dtype=int)
         interior = c1 >= 0
         n = np.asarray(mesh.faceNormals, dtype=float).reshape(dim, nf)
-        area = np.asarray(mesh._faceAreas, dtype=float)
         dist = np.asarray(mesh._cellDistances, dtype=float)
         xc = np.asarray(mesh.cellCenters.value, dtype=float).reshape(dim, nc)
         xf = np.asarray(mesh.faceCenters.value, dtype=float).reshape(dim, nf)
         vol = np.asarray(mesh.cellVolumes, dtype=float)
+        metric = Metric.build(problem, spec, xf, xc)
+        area = np.asarray(mesh._faceAreas, dtype=float) * metric.flux
+        coords_f = {name: xf[k] for k, name in enumerate(names)}
+        coords_c = {name: xc[k] for k, name in enumerate(names)}
 
         dirichlet = np.zeros(nf, bool)
         value = np.zeros(nf)
-        traction = np.zeros(nf)
+        known_flux = np.zeros(nf)  # A w (flux density) / s on stress and Robin faces
+        robin_face = np.zeros(nf)
         for side, mask in _side_masks(mesh, names).items():
-            bc = problem.boundaries[side]
+            bc = spec.boundaries[side]
             if bc.kind == "dirichlet":
                 dirichlet |= mask
-                value[mask] = bc.value
-            elif bc.kind == "stress":  # a prescribed traction eta du/dn = value [Pa]: a known boundary flux
-                traction[mask] = bc.value
+                value[mask] = bc.evaluate(bc.value, coords_f, nf)[mask] / metric.scale_face[mask]
+            elif bc.kind == "stress":
+                known_flux[mask] = bc.evaluate(bc.value, coords_f, nf)[mask] / metric.stretch_face[mask]
+            elif bc.kind == "robin":
+                k = bc.evaluate(bc.coefficient, coords_f, nf)[mask] / metric.stretch_face[mask]
+                robin_face[mask] = k * metric.scale_face[mask]  # flux k (u_inf - s_u q) / s
+                known_flux[mask] = k * bc.evaluate(bc.value, coords_f, nf)[mask]
             elif bc.kind != "neumann":
                 raise ValueError(f"boundary {side}: unknown kind {bc.kind!r}")
 
@@ -93,21 +140,21 @@ class Discretization:
         w0 = np.ones(nf)
         w0[f_int] = np.linalg.norm(xc[:, c1[f_int]] - xf[:, f_int], axis=0) / dist[f_int]
 
-        # face values u_f = Fv u + fv_wall (for the Green-Gauss cell gradient)
+        # face values q_f = Fv q + fv_wall (for the Green-Gauss cell gradient)
         rows = np.concatenate([f_int, f_int, f_neu])
         cols = np.concatenate([c0[f_int], c1[f_int], c0[f_neu]])
         vals = np.concatenate([w0[f_int], 1 - w0[f_int], np.ones(len(f_neu))])
         Fv = sp.csr_matrix((vals, (rows, cols)), shape=(nf, nc))
         fv_wall = np.where(dirichlet, value, 0.0)
 
-        # cell gradient: (1/V) sum_f s A n u_f
+        # cell gradient: (1/V) sum_f s A n q_f (plain areas: a geometric gradient)
         D = sp.csr_matrix((np.concatenate([np.ones(nf), -np.ones(len(f_int))]),
                            (np.concatenate([c0, c1[f_int]]), np.concatenate([np.arange(nf), f_int]))),
                           shape=(nc, nf))
+        plain_area = np.asarray(mesh._faceAreas, dtype=float)
         Gc_blocks, gc_wall = [], []
         for k in range(dim):
-            S = D @ sp.diags(area * n[k]) / vol[:, None]
-            S = sp.csr_matrix(S)
+            S = sp.csr_matrix(D @ sp.diags(plain_area * n[k]) / vol[:, None])
             Gc_blocks.append(S @ Fv)
             gc_wall.append(S @ fv_wall)
         Gc = sp.vstack(Gc_blocks).tocsr()
@@ -121,12 +168,8 @@ class Discretization:
         gn_wall = np.where(dirichlet, value, 0.0) / dist
 
         # tangential part: average of the neighbouring cell gradients, projected off the normal
-        avg_rows = np.concatenate([f_int, f_int, f_neu])
-        avg_cols = np.concatenate([c0[f_int], c1[f_int], c0[f_neu]])
-        avg_vals = np.concatenate([w0[f_int], 1 - w0[f_int], np.ones(len(f_neu))])
-        Avg = sp.csr_matrix((avg_vals, (avg_rows, avg_cols)), shape=(nf, nc))
-        cell_grad = [Avg @ Gc_blocks[k] for k in range(dim)]
-        cell_wall = [Avg @ gc_wall[k] for k in range(dim)]
+        cell_grad = [Fv @ Gc_blocks[k] for k in range(dim)]  # Fv is the same distance-weighted average
+        cell_wall = [Fv @ gc_wall[k] for k in range(dim)]
         G_blocks, g_wall = [], []
         for k in range(dim):
             block = sp.diags(n[k]) @ Gn
@@ -141,13 +184,15 @@ class Discretization:
         G = sp.vstack(G_blocks).tocsr()
         g_wall = np.array(g_wall)
 
-        coords_f = {name: xf[k] for k, name in enumerate(names)}
-        coords_c = {name: xc[k] for k, name in enumerate(names)}
-        return cls(problem, mesh, G, g_wall, D, n, area, vol,
+        robin_cell = np.abs(D) @ (area * robin_face)
+        force = (problem.body_force * metric.force * vol if spec.velocity else np.zeros(nc)) \
+            + D @ (area * known_flux)
+        return cls(problem, spec, mesh, metric, G, g_wall, D, n, area, vol,
                    np.asarray(problem.pressure(coords_f), float) * np.ones(nf),
                    np.asarray(problem.pressure(coords_c), float) * np.ones(nc),
-                   problem.body_force * vol + D @ (area * traction),
-                   Gc, gc_wall, dirichlet, value, Gn, gn_wall)
+                   force, Gc, gc_wall, dirichlet, value, Gn, gn_wall, Fv, fv_wall, robin_cell)
+
+    # -- geometry of the operators ---------------------------------------------------------------
 
     @property
     def dim(self) -> int:
@@ -157,43 +202,142 @@ class Discretization:
     def n_faces(self) -> int:
         return self.normals.shape[1]
 
-    def face_gradient(self, u):
-        return (self.G @ u).reshape(self.dim, self.n_faces) + self.g_wall
+    @property
+    def n_cells(self) -> int:
+        return len(self.volumes)
 
-    def cell_gradient(self, u):
-        return (self.Gc @ u).reshape(self.dim, -1) + self.gc_wall
+    @property
+    def mass(self) -> np.ndarray:
+        """Per cell, the factor of ``rho dq/dt`` in the cell integral (the lumped mass over rho)."""
+        return self.volumes * self.metric.mass
 
-    def cell_shear_rate(self, u):
-        return np.linalg.norm(self.cell_gradient(u), axis=0)
+    @property
+    def flux_jacobian(self) -> "FluxJacobian":
+        if "_flux_jacobian" not in self.__dict__:
+            self.__dict__["_flux_jacobian"] = FluxJacobian(self)
+        return self.__dict__["_flux_jacobian"]
 
-    def face_viscosity(self, u, rheology):
-        g = self.face_gradient(u)
-        return rheology.viscosity(np.linalg.norm(g, axis=0), self.face_pressure)
+    def to_velocity(self, q):
+        """The physical field from the unknown (``u = r omega`` in cylindrical coordinates)."""
+        return q * self.metric.scale_cell
 
-    def residual(self, u, rheology):
-        g = self.face_gradient(u)
-        eta = rheology.viscosity(np.linalg.norm(g, axis=0), self.face_pressure)
-        flux = self.areas * eta * np.einsum("kf,kf->f", self.normals, g)
-        return self.D @ flux + self.force
+    def from_velocity(self, u):
+        return np.asarray(u, float) / self.metric.scale_cell
 
-    def residual_and_jacobian(self, u, rheology):
-        g = self.face_gradient(u)
+    # -- fields on faces and cells ---------------------------------------------------------------
+
+    def face_gradient(self, q):
+        return (self.G @ q).reshape(self.dim, self.n_faces) + self.g_wall
+
+    def face_values(self, q):
+        return self.Fv @ q + self.fv_wall
+
+    def cell_gradient(self, q):
+        return (self.Gc @ q).reshape(self.dim, -1) + self.gc_wall
+
+    def cell_shear_rate(self, q):
+        return self.metric.stretch_cell * np.linalg.norm(self.cell_gradient(q), axis=0)
+
+    def cell_shear_rate_jacobian(self, q) -> sp.csr_matrix:
+        """d |gd_c| / d q: the derivative of :meth:`cell_shear_rate` (zero where the gradient vanishes)."""
+        g = self.cell_gradient(q)
         mag = np.linalg.norm(g, axis=0)
-        eta = rheology.viscosity(mag, self.face_pressure)
-        deta = rheology.viscosity_derivative(mag, self.face_pressure)
-        gn = np.einsum("kf,kf->f", self.normals, g)
-        flux = self.areas * eta * gn
-        # d flux / d g_k = A [eta n_k + deta (n.g) g_k / |g|]
-        coef = self.areas * deta * gn / np.maximum(mag, _TINY)
-        M = sp.hstack([sp.diags(self.areas * eta * self.normals[k] + coef * g[k]) for k in range(self.dim)])
-        J = self.D @ (M.tocsr() @ self.G)
-        return self.D @ flux + self.force, J.tocsc()
+        unit = self.metric.stretch_cell * g / np.maximum(mag, _TINY)
+        nc = self.n_cells
+        return sum(sp.diags(unit[k]) @ self.Gc[k * nc:(k + 1) * nc] for k in range(self.dim)).tocsr()
 
-    def residual_floor(self, u, rheology) -> float:
-        """|R|_2 that round-off alone can produce at ``u``: each face flux carries the error of its
-        difference ``(u_1 - u_0)/d``, about ``eps_mach (|u_0| + |u_1|)/d`` times ``A eta``. Where a
+    def face_shear_rate(self, q):
+        return self.metric.stretch_face * np.linalg.norm(self.face_gradient(q), axis=0)
+
+    # -- the momentum residual and its Jacobian ---------------------------------------------------
+
+    def viscosity(self, q, rheology, face_fields=None):
+        """Face viscosity, its derivative by |gd| and by each extra field's face value."""
+        mag = self.face_shear_rate(q)
+        if face_fields:
+            return rheology.coupled_viscosity(mag, self.face_pressure, face_fields)
+        return rheology.viscosity(mag, self.face_pressure), None, {}
+
+    def face_viscosity(self, q, rheology, face_fields=None):
+        return self.viscosity(q, rheology, face_fields)[0]
+
+    def residual(self, q, rheology, face_fields=None):
+        g = self.face_gradient(q)
+        eta = self.face_viscosity(q, rheology, face_fields)
+        flux = self.areas * eta * np.einsum("kf,kf->f", self.normals, g)
+        return self.D @ flux + self.force - self.robin * q
+
+    def flux_coefficients(self, g, eta, deta):
+        """``c_k = A w [eta n_k + deta s (n.g) g_k / |g|]``: d flux / d g_k, shape (dim, n_faces)."""
+        mag = np.linalg.norm(g, axis=0)
+        gn = np.einsum("kf,kf->f", self.normals, g)
+        along = self.areas * deta * self.metric.stretch_face * gn / np.maximum(mag, _TINY)
+        return self.areas * eta * self.normals + along * g
+
+    def residual_and_jacobian(self, q, rheology, face_fields=None):
+        """Residual and exact Jacobian by ``q``; with extra fields also ``{name: d flux/d face value}``
+        times the face normal gradient (for :class:`rheoflow.solvers.system.System`)."""
+        g = self.face_gradient(q)
+        mag = self.metric.stretch_face * np.linalg.norm(g, axis=0)
+        if face_fields:
+            eta, deta, by_field = rheology.coupled_viscosity(mag, self.face_pressure, face_fields)
+        else:
+            eta = rheology.viscosity(mag, self.face_pressure)
+            deta = rheology.viscosity_derivative(mag, self.face_pressure)
+            by_field = {}
+        gn = np.einsum("kf,kf->f", self.normals, g)
+        R = self.D @ (self.areas * eta * gn) + self.force - self.robin * q
+        J = self.flux_jacobian.assemble(self.flux_coefficients(g, eta, deta))
+        if self.robin.any():
+            J = (J - sp.diags(self.robin)).tocsc()
+        if face_fields:
+            return R, J, {name: self.areas * gn * d for name, d in by_field.items()}
+        return R, J
+
+    def diffusion(self):
+        """``(L, l)`` with ``sum_f A w (n.grad q) = L q + l`` per cell: the linear operator of a scalar
+        field's Laplacian (for a law's field equation) and the contribution of its wall values."""
+        L = (self.D @ sp.diags(self.areas) @ self.Gn).tocsr()
+        return L - sp.diags(self.robin), self.D @ (self.areas * self.gn_wall) + self.force
+
+    def residual_floor(self, q, rheology, face_fields=None) -> float:
+        """|R|_2 that round-off alone can produce at ``q``: each face flux carries the error of its
+        difference ``(q_1 - q_0)/d``, about ``eps_mach (|q_0| + |q_1|)/d`` times ``A eta``. Where a
         rigid plug moves (huge regularised viscosity, velocity far from zero) this floor lies well
         above a tight tolerance, and no iteration can go below it."""
-        eta = self.face_viscosity(u, rheology)
-        spread = abs(self.Gn) @ np.abs(u) + np.abs(self.gn_wall)
+        eta = self.face_viscosity(q, rheology, face_fields)
+        spread = abs(self.Gn) @ np.abs(q) + np.abs(self.gn_wall)
         return float(np.finfo(float).eps * np.linalg.norm(abs(self.D) @ (self.areas * eta * spread)))
+
+
+class FluxJacobian:
+    """``J = sum_k D diag(c_k) G_k`` for face coefficients ``c`` (dim, n_faces), ``c_k`` the
+    derivative of the face flux by the k-th component of the face gradient.
+
+    The sparsity pattern is fixed by the mesh, so it is built once; each assembly is then two sparse
+    mat-vecs into the CSC data array instead of a chain of sparse products."""
+
+    def __init__(self, disc: Discretization):
+        nf, nc = disc.n_faces, disc.n_cells
+        Dc = disc.D.tocoo()
+        triples = []
+        for k in range(disc.dim):
+            Gk = disc.G[k * nf:(k + 1) * nf].tocsr()
+            counts = np.diff(Gk.indptr)[Dc.col]
+            which = np.repeat(np.arange(Dc.nnz), counts)
+            first = np.cumsum(counts) - counts
+            at = Gk.indptr[Dc.col][which] + np.arange(len(which)) - first[which]
+            # int64: the (row, column) keys j * nc + i overflow int32 beyond about 46,000 cells
+            triples.append((Dc.row[which].astype(np.int64), Gk.indices[at].astype(np.int64), Dc.col[which],
+                            Dc.data[which] * Gk.data[at]))
+        keys = np.concatenate([j * nc + i for i, j, _, _ in triples])  # column-major: CSC order
+        pattern = np.unique(keys)
+        self.indices = (pattern % nc).astype(np.int32)
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(pattern // nc, minlength=nc))]).astype(np.int32)
+        self.shape = (nc, nc)
+        self.maps = [sp.csr_matrix((v, (np.searchsorted(pattern, j * nc + i), f)), shape=(len(pattern), nf))
+                     for i, j, f, v in triples]
+
+    def assemble(self, c) -> sp.csc_matrix:
+        data = sum(m @ ck for m, ck in zip(self.maps, c))
+        return sp.csc_matrix((data, self.indices, self.indptr), shape=self.shape)

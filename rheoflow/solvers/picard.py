@@ -7,46 +7,44 @@ Each sweep freezes the face viscosity at the current velocity and solves the lin
 with FiPy's LU solver, the walls imposed by ``CellVariable.constrain``. The fixed point is the same
 discrete problem as Newton's (FiPy's two-point flux equals the normal face gradient of
 :mod:`rheoflow.solvers.operators`). It converges linearly, with a rate set by d ln(eta)/d ln|gd|.
-It follows the same continuation schedule and the same relative-residual criterion as Newton.
+It runs in the same continuation loop (:mod:`rheoflow.solvers.continuation`) with the same
+relative-residual criterion as Newton. Cartesian, single-field problems only: FiPy's terms here carry
+no coordinate weights and no coupling.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from . import _fipy
-from .newton import Record, reference_norm, stalled_at_floor
 
 LINEAR_SOLVER = "fipy LinearLUSolver (scipy suite)"
 
 
-def picard(disc, levels, u, rtol, level_rtol, max_iterations) -> tuple[np.ndarray, Record]:
-    fp = _fipy.fipy()
-    mesh = disc.mesh
-    var = fp.CellVariable(mesh=mesh, value=u)
-    if disc.dirichlet.any():
-        var.constrain(fp.FaceVariable(mesh=mesh, value=disc.wall_value), where=fp.FaceVariable(mesh=mesh, value=disc.dirichlet))
-    coeff = fp.FaceVariable(mesh=mesh, value=1.0)
-    source = fp.CellVariable(mesh=mesh, value=disc.force / disc.volumes)
-    equation = fp.DiffusionTerm(coeff=coeff) + source
-    lu = fp.LinearLUSolver(tolerance=1e-15, iterations=10)
-    rec = Record()
-    ref = reference_norm(disc, levels[0])
-    for k, law in enumerate(levels):
-        tol = rtol if k == len(levels) - 1 else max(rtol, level_rtol)
-        r = np.linalg.norm(disc.residual(u, law)) / ref
-        while r > tol:
-            if rec.iterations >= max_iterations:
-                rec.message = f"no convergence in {max_iterations} Picard sweeps (residual {r:.2e})"
-                return u, rec
-            coeff.setValue(disc.face_viscosity(u, law))
-            equation.solve(var, solver=lu)
-            u = np.array(var.value)
-            r, r_before = np.linalg.norm(disc.residual(u, law)) / ref, r
-            rec.iterations += 1
-            rec.linear_solves += 1
-            rec.history.append(r)
-            if r > tol and stalled_at_floor(rec, disc, u, law, ref, r, r_before, reduction=1.0):
-                break
-    rec.converged = True
-    rec.floor = disc.residual_floor(u, levels[-1]) / ref
-    return u, rec
+class Picard:
+    """One Picard sweep on the momentum discretisation ``system.momentum``."""
+
+    unit = "Picard sweeps"
+    stall_reduction = 1.0  # linear convergence: at the floor, any sweep that does not decrease stalls
+
+    def __init__(self, system):
+        fp = _fipy.fipy()
+        self.system = system
+        disc = system.momentum
+        mesh = disc.mesh
+        self.var = fp.CellVariable(mesh=mesh, value=0.0)
+        if disc.dirichlet.any():
+            self.var.constrain(fp.FaceVariable(mesh=mesh, value=disc.wall_value),
+                               where=fp.FaceVariable(mesh=mesh, value=disc.dirichlet))
+        self.coeff = fp.FaceVariable(mesh=mesh, value=1.0)
+        source = fp.CellVariable(mesh=mesh, value=disc.force / disc.volumes)
+        self.equation = fp.DiffusionTerm(coeff=self.coeff) + source
+        self.lu = fp.LinearLUSolver(tolerance=1e-15, iterations=10)
+
+    def start(self, x, law) -> float:
+        return float(np.linalg.norm(self.system.residual(x, law)))
+
+    def step(self, x, law):
+        self.coeff.setValue(self.system.momentum.face_viscosity(x, law))
+        self.equation.solve(self.var, solver=self.lu)
+        x = np.array(self.var.value)
+        return x, float(np.linalg.norm(self.system.residual(x, law))), 1

@@ -11,7 +11,7 @@ step ``h_p`` and ``w = h/h_p``, the variable-step backward differentiation formu
 
 (Hairer & Wanner, Solving ODEs II, sect. III.5; both A-stable, BDF2 second order on any step ratio).
 Each step is a nonlinear system ``F(u) = R(u) - M (a0 u + b)/h = 0``, solved by the core's Newton
-(:func:`rheoflow.solvers.newton.newton`) with the Jacobian ``J_R - a0 M/h``.
+(:func:`rheoflow.solvers.newton.solve_newton`) with the Jacobian ``J_R - a0 M/h``.
 
 Local error by Milne's device: the corrector minus an explicit predictor (polynomial extrapolation
 of the last p + 1 states) is ``(C + C*) u^(p+1)``, with ``C`` the corrector's and ``C*`` the predictor's
@@ -37,26 +37,28 @@ ORDER = {"backward_euler": 1, "bdf2": 2}
 
 @dataclass
 class StepOperator:
-    """``F(u) = R(u) - M (a0 u + b) / h`` and its Jacobian, shaped like a Discretization for ``newton``."""
+    """``F(u) = R(u) - M (a0 u + b) / h`` and its Jacobian: a system like
+    :class:`~rheoflow.solvers.system.System` for the core's Newton."""
 
-    disc: object
-    mass: np.ndarray  # rho V per cell
+    system: object
+    mass: np.ndarray  # rho V per unknown (zero for quasi-static fields)
     a0: float
     history: np.ndarray  # b = a1 u_n + a2 u_{n-1}
     h: float
 
-    @property
-    def volumes(self) -> np.ndarray:
-        return self.disc.volumes
-
     def residual(self, u, rheology):
-        return self.disc.residual(u, rheology) - self.mass * (self.a0 * u + self.history) / self.h
+        return self.system.residual(u, rheology) - self.mass * (self.a0 * u + self.history) / self.h
 
     def residual_floor(self, u, rheology) -> float:
-        return self.disc.residual_floor(u, rheology)
+        return self.system.residual_floor(u, rheology)
+
+    def reference_norm(self, rheology) -> float:
+        """|F| at rest (zero velocity, a law's extra fields at their start): the scale of each step's
+        relative residual."""
+        return max(np.linalg.norm(self.residual(self.system.initial(None, rheology), rheology)), 1e-300)
 
     def residual_and_jacobian(self, u, rheology):
-        R, J = self.disc.residual_and_jacobian(u, rheology)
+        R, J = self.system.residual_and_jacobian(u, rheology)
         F = R - self.mass * (self.a0 * u + self.history) / self.h
         return F, (J - sp.diags(self.a0 * self.mass / self.h)).tocsc()
 

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import csv
 import math
-import os
-import tempfile
 from pathlib import Path
+
+from ..atomic import atomic_write
 
 FIXED_HEAD = ["case", "hash", "status", "reused"]
 FIXED_TAIL = ["converged", "iterations", "linear_solves", "residual", "wall_time_s", "file", "error"]
@@ -35,18 +35,15 @@ def flatten(row: dict) -> dict:
 
 def write(path: Path, rows: list[dict], swept: list[str]) -> Path:
     cols = columns(rows, swept)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
+
+    def table(tmp):
+        with open(tmp, "w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=cols, extrasaction="ignore")
             writer.writeheader()
             for row in rows:
                 writer.writerow({k: _cell(v) for k, v in flatten(row).items()})
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+
+    return atomic_write(path, table, overwrite=True)
 
 
 def read(path: Path) -> list[dict]:

@@ -6,8 +6,9 @@
         name = "my_law"          # the name registered under rheoflow.rheologies
 
 gives the law the contract tests: parameter schema round trip and rejection of bad values, vectorised
-evaluation, positivity, the derivative against finite differences, the yield stress consistent with the
-viscosity and the inverse flow curve, and a smoke run on every registered geometry.
+evaluation, positivity, the yield stress consistent with the viscosity and the inverse flow curve, the
+optional overrides (an analytic derivative, a closed-form inverse) against rheoflow's numerical
+defaults, and a smoke run on every registered geometry.
 :class:`GeometryContract` and :class:`SolverContract` do the same for scenes and solvers. Needs pytest
 (the ``test`` extra). See docs/plugins.md.
 """

@@ -1,6 +1,12 @@
-"""Contract tests for a rheology plugin (see :mod:`rheoflow.testing`)."""
+"""Contract tests for a rheology plugin (see :mod:`rheoflow.testing`).
+
+A law must write ``Params``, ``viscosity`` (or, for a :class:`~rheoflow.rheology.base.YieldStressLaw`,
+``rate_viscosity``) and ``yield_stress``. The derivatives and the inverse flow curve are optional:
+their defaults (:mod:`rheoflow.rheology.numerics`) are used as given, and an override (an analytic
+derivative, a closed-form inverse) is checked against them."""
 from __future__ import annotations
 
+import math
 from typing import ClassVar
 
 import numpy as np
@@ -10,6 +16,8 @@ from pydantic import BaseModel
 from .. import registry
 from ..config import load_config, validate
 from ..errors import ConfigError
+from ..rheology import numerics
+from ..rheology.base import Rheology, YieldStressLaw
 from ..rheology.regularization import Regularization
 from ..schema import Material
 from .smoke import smoke_run
@@ -33,6 +41,13 @@ def out_of_bounds(params_model: type[BaseModel]) -> list[tuple[str, float]]:
             elif getattr(bound, "le", None) is not None:
                 cases.append((name, bound.le + max(1.0, abs(bound.le))))
     return cases
+
+
+def overrides(cls: type, method: str) -> bool:
+    """True where ``cls`` (or a base of it other than rheoflow's) defines ``method`` itself, i.e. the
+    law does not use the default of :class:`Rheology` / :class:`YieldStressLaw`."""
+    owner = next(k for k in cls.__mro__ if method in vars(k))
+    return owner not in (Rheology, YieldStressLaw)
 
 
 class RheologyContract:
@@ -132,19 +147,31 @@ class RheologyContract:
             assert np.all(np.diff(tau, axis=0) > 0), f"{kind}: |tau| = eta |gd| must increase with |gd|"
 
     def test_derivative_matches_finite_differences(self):
+        """An analytic derivative (``viscosity_derivative``, or ``rate_viscosity_derivative`` of a
+        yield-stress law) agrees with the finite-difference default, for every regularisation kind."""
+        cls = self.cls
+        parts = [("viscosity", "viscosity_derivative")]
+        if issubclass(cls, YieldStressLaw):
+            parts.append(("rate_viscosity", "rate_viscosity_derivative"))
+        given = [(f, d) for f, d in parts if overrides(cls, d)]
+        if not given:
+            pytest.skip(f"{self.name} uses the finite-difference derivative (nothing to check it against)")
+        if ("viscosity", "viscosity_derivative") not in given:  # the full one is what the solvers use
+            given.insert(0, ("viscosity", "viscosity_derivative"))
         for kind in self.kinds():
             law = self.law(kind)
             gd, p = self.grid()
             if kind == "cap":  # kink at |gd| = eps: keep away from it
                 gd = np.where(np.abs(gd / EPS - 1) < 0.1, 2 * EPS, gd)
-            h = 1e-6 * gd
-            exact = law.viscosity_derivative(gd, p)
-            f = law.viscosity
-            candidates = [(f(gd + h, p) - f(gd - h, p)) / (2 * h),  # one-sided ones accept a branch junction
-                          (f(gd + h, p) - f(gd, p)) / h, (f(gd, p) - f(gd - h, p)) / h]
-            scale = np.abs(f(gd, p)) / gd  # size of d eta / d|gd| for a power-law-like eta
-            error = np.min([np.abs(c - exact) for c in candidates], axis=0)
-            assert np.all(error <= 1e-4 * np.abs(exact) + 1e-7 * scale), f"{kind}: max error {error.max():.3g}"
+            for value, slope in given:
+                f, exact = getattr(law, value), getattr(law, slope)(gd, p)
+                floor = law._rate_scale()
+                # one-sided candidates accept a branch junction (mu_i_regularized at I_1N)
+                candidates = [numerics.derivative(f, gd, p, floor, side) for side in (0, 1, -1)]
+                error = np.min([np.abs(c - exact) for c in candidates], axis=0)
+                scale = np.abs(f(gd, p)) / gd  # size of d eta / d|gd| for a power-law-like eta
+                assert np.all(error <= 1e-6 * np.abs(exact) + 1e-9 * scale), \
+                    f"{kind}: {slope} is off the finite differences by up to {np.max(error / scale):.3g} eta/|gd|"
 
     def test_regularised_converges_to_the_law(self):
         """At fixed |gd| >= 1/s, eta_eps -> eta as eps = 10, 0.1, 0.001 1/s falls."""
@@ -182,17 +209,35 @@ class RheologyContract:
         assert np.all(excess[1] < 0.95 * excess[0]), f"yield_stress is below the flow curve's limit: {excess}"
 
     def test_inverse_flow_curve(self):
-        """``shear_rate`` inverts |tau| = eta |gd| (unregularised) and is 0 below the yield stress."""
+        """``shear_rate`` inverts |tau| = eta |gd| (unregularised), is 0 at and below the yield stress
+        and inf at and beyond ``friction_limit() * P``, and broadcasts like the other methods."""
         law = self.law("none")
         gd, p = self.grid()
-        try:
-            back = law.shear_rate(law.stress(gd, p), p)
-        except NotImplementedError:
-            pytest.skip(f"{self.name} has no inverse flow curve (exact profiles unavailable)")
+        back = law.shear_rate(law.stress(gd, p), p)
+        assert back.shape == gd.shape
         np.testing.assert_allclose(back, gd, rtol=1e-7)
         tau_y = law.yield_stress(p)
-        below = law.shear_rate(0.999 * tau_y, p)
-        assert np.all(below[tau_y > 0] == 0)
+        for factor in (0.0, 0.999, 1.0):
+            rate = law.shear_rate(factor * tau_y, p)
+            assert np.all(rate[tau_y > 0] == 0), f"flows at {factor} times its yield stress: {rate}"
+        limit = law.friction_limit()
+        if math.isfinite(limit):
+            assert np.all(law.shear_rate(np.array([1.0, 1.001]) * limit * p[:2, :1], p[:2, :1]) == np.inf)
+        one = np.array([float(law.shear_rate(t, q)) for t, q in zip(law.stress(gd, p)[::7].ravel(), p[::7].ravel())])
+        np.testing.assert_allclose(back[::7].ravel(), one, rtol=1e-12, atol=0)
+
+    def test_closed_form_inverse_matches_the_root_find(self):
+        """A law's own ``shear_rate`` (closed form) agrees with the default root find, 0 and inf included."""
+        if not overrides(self.cls, "shear_rate"):
+            pytest.skip(f"{self.name} uses the default inverse flow curve (nothing to check it against)")
+        law = self.law("none")
+        gd, p = self.grid()
+        tau = law.stress(gd, p)
+        tau_y, limit = law.yield_stress(p[:1]), law.friction_limit()
+        extra = [0.5 * tau_y, tau_y] + ([limit * p[:1], 1.001 * limit * p[:1]] if math.isfinite(limit) else [])
+        tau = np.concatenate([tau, *extra])
+        p = np.broadcast_to(p[:1], tau.shape)
+        np.testing.assert_allclose(law.shear_rate(tau, p), Rheology.shear_rate(law, tau, p), rtol=1e-8, atol=0)
 
     # -- in every scene -----------------------------------------------------------------------------
 

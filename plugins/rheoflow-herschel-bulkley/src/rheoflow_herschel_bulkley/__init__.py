@@ -7,6 +7,10 @@ with yield stress ``tau_y`` [Pa], consistency ``K`` [Pa s^n] and flow index ``n`
 thinning, n = 1 Bingham, n > 1 shear thickening). For ``n < 1`` the power-law part diverges as
 ``|gd| -> 0`` as well, so the configured regularisation bounds both parts: ``1/|gd|`` becomes ``r(|gd|)``
 (see rheoflow.rheology.regularization) and ``|gd|^(n-1)`` becomes ``r^(1-n)``.
+
+``yield_stress`` and ``rate_viscosity`` are all a law must write; the analytic derivative and the
+closed-form inverse below are optional (rheoflow's defaults are finite differences and a root find),
+written because they are exact and cheap, and the contract suite checks them against the defaults.
 """
 from __future__ import annotations
 
@@ -40,13 +44,15 @@ class HerschelBulkley(YieldStressLaw):
         return p.consistency * r ** (1.0 - p.n)
 
     def rate_viscosity_derivative(self, shear_rate, pressure):
+        """Optional: K (1 - n) r^(-n) dr/d|gd| (the default differentiates rate_viscosity numerically)."""
         p = self.params
         r = self.regularization.factor(shear_rate) * np.ones(np.shape(pressure))
         dr = self.regularization.factor_derivative(shear_rate)
         return p.consistency * (1.0 - p.n) * r ** (-p.n) * dr
 
     def shear_rate(self, stress, pressure):
-        """|gd| = ((|tau| - tau_y)/K)^(1/n) above the yield stress, 0 below."""
+        """Optional: |gd| = ((|tau| - tau_y)/K)^(1/n) above the yield stress, 0 below (the default
+        finds the root of the flow curve)."""
         p = self.params
         excess = np.maximum(np.asarray(stress, float) - p.yield_stress, 0.0) * np.ones(np.shape(pressure))
         return (excess / p.consistency) ** (1.0 / p.n)

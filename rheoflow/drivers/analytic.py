@@ -1,0 +1,58 @@
+"""Answers that need no mesh solve: a scene's declared exact path (e.g. homogeneous plane shear).
+
+The geometry's ``analytic(rheology, cells)`` returns an :class:`AnalyticAnswer`; the driver records it
+as such: root attributes ``solver = "analytic"``, ``linear_solves = 0``, ``iterations = 0``, and the
+method in ``method``. The cell fields go through the same builder as every solver's.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .base import Driver, finish
+
+
+@dataclass
+class AnalyticAnswer:
+    """An exact state: the problem it answers (axes, law, pressure), its cell velocity, shear rate and
+    shear stress (known exactly, not recomputed from a regularised law), and how it was obtained."""
+
+    problem: object
+    u: np.ndarray
+    shear_rate: np.ndarray
+    shear_stress: np.ndarray
+    method: str
+    notes: dict = field(default_factory=dict)
+    diagnostics: dict = field(default_factory=dict)
+
+
+class Analytic(Driver):
+    """The scene's exact answer, with no mesh and no iteration."""
+
+    def run(self, geometry, solver, rheology, cells):
+        from ..result import Result
+        from ..solvers.results import cell_fields, field_units
+
+        start = time.perf_counter()
+        answer = geometry.analytic(rheology, cells)
+        problem = answer.problem
+        law = rheology.unregularised()
+        P = np.asarray(problem.pressure(problem.cell_coords()), float) * np.ones(problem.shape)
+        fields = cell_fields(problem, answer.u, answer.shear_rate, P)
+        rate, tau = answer.shear_rate, answer.shear_stress
+        yield_stress = law.yield_stress(P)
+        with np.errstate(divide="ignore", invalid="ignore"):  # the stress is exact: use it, not eta(|gd|)
+            fields.update(shear_stress=tau, friction=np.where(P > 0, tau / P, np.nan),
+                          viscosity=np.where(rate > 0, tau / rate, np.inf),
+                          yielded=((tau > yield_stress) if np.any(yield_stress > 0) else rate > 0).astype(np.int8))
+        result = Result(mesh={a.name: a.centres for a in problem.axes}, fields=fields, converged=True,
+                        iterations=0, residual_history=np.array([]), units=field_units(problem),
+                        attrs={"solver": "analytic", "configured_solver": solver.name, "method": answer.method,
+                               "linear_solves": 0, "regularization": "none (exact)",
+                               "regularization_kind": "none", "message": "exact answer, no mesh solve",
+                               **answer.notes})
+        result = finish(geometry, problem, result, extra=answer.diagnostics)
+        result.wall_time_s = time.perf_counter() - start
+        return result
