@@ -1,6 +1,6 @@
 """Figures of a transient result: the time series of every step and the snapshot profiles.
 
-Three panels: surface velocity and flow rate against time (each normalised by its final value, so
+Three panels: the scene's observables (surface velocity, flow rate, ...) against time (each normalised by its final value, so
 the approach to steady state reads off one axis), the step sizes the controller chose and the steady
 residual (log scales), and for 1-D scenes the velocity profiles at the output times. Needs
 matplotlib (``pip install 'rheoflow[plot]'``).
@@ -32,9 +32,12 @@ def plot_time_series(result, path: str | Path) -> Path:
     fig, axes = plt.subplots(1, 3 if profiles else 2, figsize=(13 if profiles else 9, 3.8), constrained_layout=True)
     t = series["t"]
     ax = axes[0]
-    for key, label in (("surface_velocity", "surface velocity"), ("flow_rate", "flow rate")):
+    observed = [k for k in series if k not in ("t", "dt", "steady_residual", "newton_iterations", "Q_star")]
+    for key in observed:  # the scene's observables (surface velocity, flow rate, ...)
         final = series[key][-1]
-        ax.plot(t, series[key] / final if final else series[key], label=f"{label} / final ({final:.4g})")
+        unit = result.unit(f"/time/{key}")
+        ax.plot(t, series[key] / final if final else series[key],
+                label=f"{key.replace('_', ' ')} / final ({final:.4g} {unit})")
     ax.set(xlabel="t [s]", ylabel="relative to the final value", title="approach to steady state")
     ax.legend(fontsize="small")
     ax = axes[1]

@@ -185,8 +185,7 @@ class Problem:
     @property
     def equations(self) -> tuple:
         """The equations of the fields the law adds (:class:`rheoflow.solvers.system.FieldEquation`)."""
-        extra = getattr(self.rheology, "extra_fields", None)  # TODO: Rheology.extra_fields
-        return tuple(extra(self)) if extra else ()
+        return tuple(self.rheology.extra_fields(self))
 
     @property
     def fields(self) -> tuple[FieldSpec, ...]:

@@ -60,10 +60,7 @@ class InclinedPlane(Geometry):
         def exact(x):
             def rate(z):
                 return rheology.shear_rate(shear_per_depth * (h - z), weight_normal * (h - z))
-            try:
-                return integrate_from(0.0, rate, x["z"])
-            except NotImplementedError:
-                return None
+            return integrate_from(0.0, rate, x["z"])
 
         return Problem(axes=(Axis.uniform("z", h, cells[0]),),
                        boundaries={"z_min": Boundary.wall(), "z_max": Boundary.free()},

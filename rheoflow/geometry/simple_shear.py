@@ -148,11 +148,7 @@ class SimpleShear(Geometry):
                        material=self.material)
 
     def _rate(self, law, tau, P):
-        try:
-            rate = law.shear_rate(tau, P)
-        except NotImplementedError:
-            raise ConfigError(f"geometry.shear_stress: {law.name} has no inverse flow curve; "
-                              "use wall_velocity (rate-controlled)") from None
+        rate = law.shear_rate(tau, P)
         if np.any(np.isinf(rate)):
             limit = law.friction_limit()
             raise NoSteadyFlowError(
@@ -168,7 +164,8 @@ class SimpleShear(Geometry):
 
         p, law = self.params, rheology.unregularised()
         lo = float(law.yield_stress(np.array(p.pressure)))
-        hi = max(2.0 * lo, 1e-300)
+        # start from the stress of the homogeneous shear V/H at the top pressure (a physical scale)
+        hi = max(2.0 * lo, float(law.stress(np.array(p.wall_velocity / p.gap), np.array(p.pressure))), 1e-300)
         while self._flux(law, hi) < p.wall_velocity:
             lo, hi = hi, 2.0 * hi
         return brentq(lambda tau: self._flux(law, tau) - p.wall_velocity, lo, hi, xtol=1e-300, rtol=1e-15)
@@ -199,16 +196,13 @@ class SimpleShear(Geometry):
 
     def exact_profile(self, rheology, z):
         """Exact steady u(z) [m/s]: the flow-curve profile at the uniform stress (imposed, or the one
-        that carries V); None where the law has no inverse flow curve or no rate carries the stress."""
+        that carries V); None where no rate carries the stress."""
         p, law = self.params, rheology.unregularised()
         z = np.asarray(z, float)
         if self.rate_controlled and not p.gravity:
             return p.wall_velocity * z / p.gap
-        try:
-            tau = self.wall_stress(rheology) if self.rate_controlled else float(p.shear_stress)
-            if np.isinf(self._flux(law, tau)):
-                return None
-        except NotImplementedError:
+        tau = self.wall_stress(rheology) if self.rate_controlled else float(p.shear_stress)
+        if np.isinf(self._flux(law, tau)):
             return None
         zy = self._yield_height(law, tau)
         return integrate_from(zy, lambda s: law.shear_rate(np.full(s.shape, tau), self.pressure_at(s)),

@@ -96,6 +96,17 @@ class Rheology(ABC):
         exact.regularization = NONE
         return exact
 
+    def extra_fields(self, problem) -> tuple:
+        """The unknown fields this law adds to ``problem``, each with its equation
+        (:class:`rheoflow.solvers.system.FieldEquation`); () for a local viscosity (docs/plugins.md,
+        "A law with a field of its own")."""
+        return ()
+
+    def coupled_viscosity(self, shear_rate, pressure, face_fields: dict):
+        """``(eta, d eta/d|gd|, {field: d eta/d field})`` where eta depends on the law's extra fields
+        (``face_fields``: their face values); a local law ignores them."""
+        return self.viscosity(shear_rate, pressure), self.viscosity_derivative(shear_rate, pressure), {}
+
     def ill_posed(self, inertial_number: np.ndarray) -> np.ndarray | None:
         """Per point, True where the 2-D equations are ill posed (Barker et al., J. Fluid Mech. 779,
         794 (2015)); None for laws that are not a friction function mu(I), where the criterion does

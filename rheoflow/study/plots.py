@@ -87,7 +87,7 @@ def _profiles(plt, plot, out, rows):
     for value, flats in _groups(plot, rows).items():
         for n, flat in enumerate(flats):
             result = Result.load(out / flat["file"])
-            unit = result.units.get(plot.profile, unit)
+            unit = result.units.get(f"/diagnostics/{plot.profile}", unit)
             x, y, axis = _profile(result, plot)
             others = ", ".join(f"{k.rsplit('.', 1)[-1]}={v}" for k, v in flat.items()
                                if k in (rows[0].get("values") or {}) and k != plot.group_by and k not in plot.where)
