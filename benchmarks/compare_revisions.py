@@ -92,7 +92,7 @@ def scenes() -> list[Scene]:
               _with(heap, solver__cells=[36, 40], geometry__theta_deg=None, geometry__Q_star=10),
               "theta_deg", small_2d),
         Scene("heap Picard 24x24", _with(heap, solver__cells=[24, 24], solver__strategy="picard"), "Q_star",
-              small_2d),
+              {**small_2d, "solver__rtol": 1.0e-4}),   # a Picard warm-up to 1e-8 costs as much as the scene
         Scene("simple shear + gravity (rate)", shear, "shear_stress", small_1d),
         Scene("simple shear + gravity (stress)",
               _with(shear, geometry__wall_velocity=None, geometry__shear_stress=60), "wall_velocity", small_1d),

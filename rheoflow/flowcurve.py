@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import atomic_write
 from .errors import ConfigError
 from .figures import pyplot, save
 
@@ -90,9 +91,7 @@ def write(curves_: list[Curve], path: str | Path, overwrite: bool = False) -> Pa
     suffix = path.suffix.lower()
     if suffix not in (".h5", ".hdf5", ".csv"):
         raise ConfigError(f"flowcurve -o {path}: the table must end in .h5, .hdf5 or .csv")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
+    def table(tmp):
         if suffix == ".csv":
             with open(tmp, "w", newline="") as fh:
                 w = csv.writer(fh)
@@ -112,11 +111,8 @@ def write(curves_: list[Curve], path: str | Path, overwrite: bool = False) -> Pa
                                     "material": yaml.safe_dump(c.material, sort_keys=False)})
                     for name, units in COLUMNS.items():
                         g.create_dataset(name, data=c.data[name]).attrs["units"] = units
-        tmp.replace(path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+
+    return atomic_write(path, table, overwrite)
 
 
 def figure(curves_: list[Curve], path: str | Path, variable: str, overwrite: bool = False) -> Path:

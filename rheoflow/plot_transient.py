@@ -32,7 +32,8 @@ def plot_time_series(result, path: str | Path) -> Path:
     fig, axes = plt.subplots(1, 3 if profiles else 2, figsize=(13 if profiles else 9, 3.8), constrained_layout=True)
     t = series["t"]
     ax = axes[0]
-    observed = [k for k in series if k not in ("t", "dt", "steady_residual", "newton_iterations", "Q_star")]
+    observed = [k for k in series if k not in ("t", "dt", "steady_residual", "newton_iterations", "Q_star",
+                                               "surface_velocity_max")]
     for key in observed:  # the scene's observables (surface velocity, flow rate, ...)
         final = series[key][-1]
         unit = result.unit(f"/time/{key}")

@@ -24,7 +24,7 @@ import numpy as np
 from ..schema import G
 
 
-OBSERVABLE_UNITS = {"surface_velocity_max": "m/s", "flow_rate": "m^2/s", "Q_star": "1"}
+OBSERVABLE_UNITS = {"surface_velocity_max": "m/s", "surface_velocity": "m/s", "flow_rate": "m^2/s", "Q_star": "1"}
 
 
 def mirror(values, axis=0):
@@ -32,13 +32,15 @@ def mirror(values, axis=0):
 
 
 def heap_observables(heap, problem, u) -> dict:
-    """Full-channel ``surface_velocity_max`` [m/s], ``flow_rate`` Q [m^2/s] and ``Q_star`` from the
-    velocity on the solved cells (half or full channel)."""
+    """Full-channel ``surface_velocity_max`` [m/s] (``surface_velocity``, the name every scene's time
+    series has used, is the same value: the free-surface velocity at the centre line), ``flow_rate`` Q
+    [m^2/s] and ``Q_star`` from the velocity on the solved cells (half or full channel)."""
     dy, dz = problem.axes[0].widths, problem.axes[1].widths
     total = float(np.sum(u * np.outer(dy, dz)))
     q = total * (2.0 if heap.params.symmetry else 1.0) / heap.params.width
     m = heap.material
-    return {"surface_velocity_max": float(surface_velocity(u, problem.axes[1]).max()), "flow_rate": q,
+    v_max = float(surface_velocity(u, problem.axes[1]).max())
+    return {"surface_velocity_max": v_max, "surface_velocity": v_max, "flow_rate": q,
             "Q_star": q / (m.d**1.5 * G**0.5)}
 
 
