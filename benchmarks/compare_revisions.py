@@ -18,7 +18,10 @@ The machine is shared and noisy, so:
 - the time is measured inside the child: ``rheoflow.run(...).wall_time_s`` (config validation,
   interpreter start and imports excluded). Because rheoflow imports FiPy, SciPy and its own solver
   modules lazily on the first solve, the child first makes one untimed warm-up solve of the same
-  scene on a small grid; that warm-up's time is reported separately as the "cold first solve".
+  scene on a small grid. The start-up cost is reported in a second table: from before
+  ``import rheoflow`` to the end of that warm-up solve (imports, config validation, first solve;
+  the interpreter's own start is the same for both sides and left out). Where a revision moves an
+  import from ``import rheoflow`` into the first solve, only this second table sees it whole.
 
 Printed: a markdown table (scene, old and new best time, new/old, linear solves old -> new, one key
 observable old vs new with its relative difference: the same answer at a different speed), and the
@@ -103,8 +106,10 @@ def scenes() -> list[Scene]:
     ]
 
 
-# The child: one warm-up solve (untimed by us, reported as "cold"), then the timed solve.
+# The child: one warm-up solve (its start-up cost is reported separately), then the timed solve.
 CHILD = r"""
+import time
+t0 = time.perf_counter()
 import json, os, sys, warnings
 spec = json.loads(sys.argv[1])
 import rheoflow
@@ -113,7 +118,8 @@ root = os.path.realpath(spec["root"])
 if not where.startswith(root + os.sep):
     sys.exit(f"imported rheoflow from {where}, expected under {root}")
 warnings.simplefilter("ignore")
-cold = rheoflow.run(spec["warmup"]).wall_time_s
+rheoflow.run(spec["warmup"])
+cold = time.perf_counter() - t0
 result = rheoflow.run(spec["config"])
 value = result.diagnostics.get(spec["observable"])
 print(spec["mark"] + json.dumps({
@@ -200,9 +206,9 @@ def table(results: list[tuple[Scene, Side, Side]], rev: str, rounds: int) -> tup
             obs = f"{scene.observable} {vo:.10g} vs {vn:.10g} ({rel:.1e})"
         lines.append(f"| {scene.name} | {_fmt_time(bo['time'])} | {_fmt_time(bn['time'])} | {ratio:.3f} | "
                      f"{solves} | {obs} |")
-    lines += ["", "Cold first solve (the warm-up: same scene on a small grid, first solve in the process, "
-              "so it includes rheoflow's lazy imports), best of the rounds:", "",
-              "| scene | old cold | new cold | new/old |", "| --- | ---: | ---: | ---: |"]
+    lines += ["", "Start-up (import rheoflow + config + the first, warm-up solve of the scene on a small grid; "
+              "not in the table above), best of the rounds:", "",
+              "| scene | old start-up | new start-up | new/old |", "| --- | ---: | ---: | ---: |"]
     for scene, old, new in results:
         if old.runs and new.runs:
             co, cn = min(r["cold"] for r in old.runs), min(r["cold"] for r in new.runs)

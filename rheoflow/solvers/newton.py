@@ -123,9 +123,11 @@ class PrimalDual:
         wn = np.einsum("kf,kf->f", d.normals, self.w)
         c = d.areas * ((tau_y * r + eta_rate) * d.normals + (deta_rate * gn + dr / r * wn) * unit)
         self._state = (g, unit, tau_y, r, dr)
-        R = d.D @ (d.areas * (tau_y * r + eta_rate) * gn) + d.force - d.robin * u
+        R = d.D @ (d.areas * (tau_y * r + eta_rate) * gn) + d.force
         J = d.flux_jacobian.assemble(c)
-        return R, (J - sp.diags(d.robin)).tocsc() if d.robin.any() else J
+        if d.has_robin:
+            return R - d.robin * u, (J - sp.diags(d.robin)).tocsc()
+        return R, J
 
     def accept(self, du, alpha):
         if alpha < self.RESTART_BELOW:

@@ -207,6 +207,10 @@ class Discretization:
         return len(self.volumes)
 
     @property
+    def has_robin(self) -> bool:
+        return bool(self.robin.any())
+
+    @property
     def mass(self) -> np.ndarray:
         """Per cell, the factor of ``rho dq/dt`` in the cell integral (the lumped mass over rho)."""
         return self.volumes * self.metric.mass
@@ -263,9 +267,14 @@ class Discretization:
 
     def residual(self, q, rheology, face_fields=None):
         g = self.face_gradient(q)
-        eta = self.face_viscosity(q, rheology, face_fields)
+        mag = self.metric.stretch_face * np.linalg.norm(g, axis=0)
+        if face_fields:
+            eta = rheology.coupled_viscosity(mag, self.face_pressure, face_fields)[0]
+        else:
+            eta = rheology.viscosity(mag, self.face_pressure)
         flux = self.areas * eta * np.einsum("kf,kf->f", self.normals, g)
-        return self.D @ flux + self.force - self.robin * q
+        R = self.D @ flux + self.force
+        return R - self.robin * q if self.has_robin else R
 
     def flux_coefficients(self, g, eta, deta):
         """``c_k = A w [eta n_k + deta s (n.g) g_k / |g|]``: d flux / d g_k, shape (dim, n_faces)."""
@@ -286,9 +295,10 @@ class Discretization:
             deta = rheology.viscosity_derivative(mag, self.face_pressure)
             by_field = {}
         gn = np.einsum("kf,kf->f", self.normals, g)
-        R = self.D @ (self.areas * eta * gn) + self.force - self.robin * q
+        R = self.D @ (self.areas * eta * gn) + self.force
         J = self.flux_jacobian.assemble(self.flux_coefficients(g, eta, deta))
-        if self.robin.any():
+        if self.has_robin:
+            R = R - self.robin * q
             J = (J - sp.diags(self.robin)).tocsc()
         if face_fields:
             return R, J, {name: self.areas * gn * d for name, d in by_field.items()}
