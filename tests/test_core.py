@@ -4,7 +4,6 @@ through ``rheoflow.run``, each against an independent exact or reference solutio
 against finite differences; typed boundary conditions; the injectable linear solver; drivers and the
 analytic path; units keyed by dataset path."""
 import importlib
-import sys
 import textwrap
 
 import h5py
@@ -12,7 +11,7 @@ import numpy as np
 import pytest
 
 import rheoflow
-from rheoflow import registry
+from rheoflow.testing.plugins import FakeDistributions
 
 # -- a fake plugin distribution ----------------------------------------------------------------------
 
@@ -115,23 +114,12 @@ PLUGIN = textwrap.dedent('''
 @pytest.fixture(scope="module")
 def plugin(tmp_path_factory):
     """The test plugin installed as a distribution (entry points in two groups); undone afterwards."""
-    root = tmp_path_factory.mktemp("core_plugin")
-    info = root / "rheoflow_core_test_plugin-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: rheoflow-core-test-plugin\nVersion: 0.1\n")
-    (info / "entry_points.txt").write_text("[rheoflow.geometries]\ncouette_test = core_test_plugin:Couette\n\n"
-                                           "[rheoflow.rheologies]\nphi_test = core_test_plugin:PhiLaw\n")
-    (root / "core_test_plugin.py").write_text(PLUGIN)
-    sys.path.insert(0, str(root))
-    importlib.invalidate_caches()
-    for reg in registry.REGISTRIES.values():
-        reg.refresh()
+    fakes = FakeDistributions(tmp_path_factory.mktemp("core_plugin"))
+    fakes.add("rheoflow-core-test-plugin", {"rheoflow.geometries": {"couette_test": "core_test_plugin:Couette"},
+                                            "rheoflow.rheologies": {"phi_test": "core_test_plugin:PhiLaw"}},
+              {"core_test_plugin": PLUGIN})
     yield importlib.import_module("core_test_plugin")
-    sys.path.remove(str(root))
-    sys.modules.pop("core_test_plugin", None)
-    importlib.invalidate_caches()
-    for reg in registry.REGISTRIES.values():
-        reg.refresh()
+    fakes.close()
 
 
 def rel_l2(a, b):
@@ -272,8 +260,7 @@ def test_an_unknown_linear_solver_is_one_line_naming_the_key():
 # -- drivers, the analytic path, units by path ------------------------------------------------------------
 
 def test_the_analytic_path_is_recorded_as_such(tmp_path):
-    r = rheoflow.run({"geometry": {"kind": "simple_shear", "wall_velocity": 0.05}},
-                     output=tmp_path / "s.h5")
+    rheoflow.run({"geometry": {"kind": "simple_shear", "wall_velocity": 0.05}}, output=tmp_path / "s.h5")
     with h5py.File(tmp_path / "s.h5") as f:
         assert f.attrs["solver"] == "analytic" and f.attrs["linear_solves"] == 0 and f.attrs["iterations"] == 0
         assert f.attrs["configured_solver"] == "fipy"

@@ -1,16 +1,15 @@
 """Plugins that misbehave: sys.exit or any exception at import, a class without the component
 interface. Each becomes one PluginError naming the entry point and its package (exit 2), is loaded
 once, lets `rheoflow list` go on (marked FAILED TO LOAD) and is skipped by `flowcurve --all` with a
-warning. KeyboardInterrupt is never swallowed. The fake distributions are made as in
-test_plugins_registry.py: a ``*.dist-info`` folder and a module on a temporary sys.path entry."""
+warning. KeyboardInterrupt is never swallowed. The fake distributions are
+:class:`rheoflow.testing.plugins.FakeDistributions`."""
 import csv
-import importlib
-import sys
 
 import pytest
 
 from rheoflow import registry
 from rheoflow.errors import PluginError
+from rheoflow.testing.plugins import FakeDistributions
 
 NEWTONIAN = "from rheoflow.rheology.newtonian import Newtonian\n"
 GROUPS = {"rheology": "rheoflow.rheologies", "geometry": "rheoflow.geometries", "solver": "rheoflow.solvers"}
@@ -19,29 +18,9 @@ GROUPS = {"rheology": "rheoflow.rheologies", "geometry": "rheoflow.geometries", 
 @pytest.fixture
 def install(tmp_path):
     """``install(dist, entries, modules, kind="rheology")`` puts a fake distribution on sys.path."""
-    made = []
-    sys.path.insert(0, str(tmp_path))
-
-    def make(dist: str, entries: dict, modules: dict, kind: str = "rheology"):
-        info = tmp_path / f"{dist.replace('-', '_')}-0.1.dist-info"
-        info.mkdir()
-        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 0.1\n")
-        lines = "".join(f"{name} = {target}\n" for name, target in entries.items())
-        (info / "entry_points.txt").write_text(f"[{GROUPS[kind]}]\n{lines}")
-        for module, source in modules.items():
-            (tmp_path / f"{module}.py").write_text(source)
-            made.append(module)
-        importlib.invalidate_caches()
-        for reg in registry.REGISTRIES.values():
-            reg.refresh()
-
-    yield make
-    sys.path.remove(str(tmp_path))
-    for module in made:
-        sys.modules.pop(module, None)
-    importlib.invalidate_caches()
-    for reg in registry.REGISTRIES.values():
-        reg.refresh()
+    fakes = FakeDistributions(tmp_path)
+    yield lambda dist, entries, modules, kind="rheology": fakes.add(dist, {GROUPS[kind]: entries}, modules)
+    fakes.close()
     assert not any(n.startswith("bad_") for reg in registry.REGISTRIES.values() for n in reg.names())
 
 

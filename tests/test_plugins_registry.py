@@ -1,40 +1,21 @@
 """Plugin failures: a broken entry point names itself and spoils nothing else; two packages that
 register one name are refused, nothing silently shadowed. The fake distributions are a
 ``*.dist-info`` folder (METADATA, entry_points.txt) and a module on a temporary sys.path entry."""
-import importlib
-import sys
 
 import pytest
 
 from rheoflow import registry
 from rheoflow.config import validate
 from rheoflow.errors import ConfigError, PluginError
+from rheoflow.testing.plugins import FakeDistributions
 
 
 @pytest.fixture
 def install(tmp_path):
     """``install(dist, entries, modules)`` puts a fake distribution on sys.path; all undone afterwards."""
-    modules_made = []
-    sys.path.insert(0, str(tmp_path))
-
-    def make(dist: str, entries: dict, modules: dict):
-        info = tmp_path / f"{dist.replace('-', '_')}-0.1.dist-info"
-        info.mkdir()
-        (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {dist}\nVersion: 0.1\n")
-        lines = "".join(f"{name} = {target}\n" for name, target in entries.items())
-        (info / "entry_points.txt").write_text(f"[rheoflow.rheologies]\n{lines}")
-        for module, source in modules.items():
-            (tmp_path / f"{module}.py").write_text(source)
-            modules_made.append(module)
-        importlib.invalidate_caches()
-        registry.rheologies.refresh()
-
-    yield make
-    sys.path.remove(str(tmp_path))
-    for module in modules_made:
-        sys.modules.pop(module, None)
-    importlib.invalidate_caches()
-    registry.rheologies.refresh()
+    fakes = FakeDistributions(tmp_path)
+    yield lambda dist, entries, modules: fakes.add(dist, {"rheoflow.rheologies": entries}, modules)
+    fakes.close()
     assert not {"broken_law", "extra_law"} & set(registry.rheologies.names())
 
 

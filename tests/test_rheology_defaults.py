@@ -3,9 +3,8 @@ plugin must write get an accurate derivative and an exact inverse flow curve, pa
 and run in every scene; the contract suite refuses an analytic derivative or a closed-form inverse
 that disagrees with the defaults.
 
-The laws are registered as a fake plugin distribution (a ``*.dist-info`` folder and a module on a
-temporary sys.path entry, as in test_plugins_registry.py) for this module only."""
-import importlib
+The laws are registered as a fake plugin distribution
+(:class:`rheoflow.testing.plugins.FakeDistributions`) for this module only."""
 import math
 import sys
 import textwrap
@@ -15,6 +14,7 @@ import pytest
 
 import rheoflow
 from rheoflow import registry
+from rheoflow.testing.plugins import FakeDistributions
 from rheoflow.rheology.base import Rheology
 from rheoflow.rheology.regularization import Regularization
 from rheoflow.schema import Material
@@ -136,21 +136,11 @@ MODULE = "rf_default_laws"
 
 @pytest.fixture(scope="module", autouse=True)
 def minimal_laws(tmp_path_factory):
-    root = tmp_path_factory.mktemp("plugin")
-    info = root / "rf_default_laws-0.1.dist-info"
-    info.mkdir()
-    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: rf-default-laws\nVersion: 0.1\n")
-    lines = "".join(f"{name} = {MODULE}:{cls}\n" for name, cls in ENTRIES.items())
-    (info / "entry_points.txt").write_text(f"[rheoflow.rheologies]\n{lines}")
-    (root / f"{MODULE}.py").write_text(LAWS)
-    sys.path.insert(0, str(root))
-    importlib.invalidate_caches()
-    registry.rheologies.refresh()
+    fakes = FakeDistributions(tmp_path_factory.mktemp("plugin"))
+    fakes.add("rf-default-laws", {"rheoflow.rheologies": {name: f"{MODULE}:{cls}" for name, cls in ENTRIES.items()}},
+              {MODULE: LAWS})
     yield
-    sys.path.remove(str(root))
-    sys.modules.pop(MODULE, None)
-    importlib.invalidate_caches()
-    registry.rheologies.refresh()
+    fakes.close()
     assert not set(ENTRIES) & set(registry.rheologies.names())
 
 
