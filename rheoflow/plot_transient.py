@@ -32,13 +32,18 @@ def plot_time_series(result, path: str | Path) -> Path:
     fig, axes = plt.subplots(1, 3 if profiles else 2, figsize=(13 if profiles else 9, 3.8), constrained_layout=True)
     t = series["t"]
     ax = axes[0]
-    observed = [k for k in series if k not in ("t", "dt", "steady_residual", "newton_iterations", "Q_star",
-                                               "surface_velocity_max")]
-    for key in observed:  # the scene's observables (surface velocity, flow rate, ...)
+    drawn = []
+    observed = [k for k in series if k not in ("t", "dt", "steady_residual", "newton_iterations")]
+    # the scene's observables (surface velocity, flow rate, ...), dimensional ones first
+    for key in sorted(observed, key=lambda k: (result.unit(f"/time/{k}") == "1", k)):
         final = series[key][-1]
+        curve = series[key] / final if final else series[key]
+        if any(np.allclose(curve, other, rtol=1e-12, atol=0.0) for other in drawn):
+            continue  # the same curve as one drawn already (a scaled or renamed twin: Q* of Q)
+        drawn.append(curve)
         unit = result.unit(f"/time/{key}")
-        ax.plot(t, series[key] / final if final else series[key],
-                label=f"{key.replace('_', ' ')} / final ({final:.4g} {unit})")
+        shown = f"{final:.4g} {unit}" if unit != "1" else f"{final:.4g}"
+        ax.plot(t, curve, label=f"{key.replace('_', ' ')} / final ({shown})")
     ax.set(xlabel="t [s]", ylabel="relative to the final value", title="approach to steady state")
     ax.legend(fontsize="small")
     ax = axes[1]

@@ -17,6 +17,7 @@ Nothing here imports FiPy: a solver builds its mesh from the axes.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Callable, Mapping, Union
 
 import numpy as np
@@ -182,9 +183,10 @@ class Problem:
                          long_name="azimuthal velocity" if isinstance(self.coordinates, Cylindrical)
                          else "velocity along the flow")
 
-    @property
+    @cached_property
     def equations(self) -> tuple:
-        """The equations of the fields the law adds (:class:`rheoflow.solvers.system.FieldEquation`)."""
+        """The equations of the fields the law adds (:class:`rheoflow.solvers.system.FieldEquation`),
+        made once per problem."""
         return tuple(self.rheology.extra_fields(self))
 
     @property

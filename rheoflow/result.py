@@ -72,9 +72,11 @@ class Result:
         """Units of the dataset at ``path`` (``/fields/u``, ``/time/t``); ``"1"`` where none is recorded."""
         if path.startswith("/mesh/"):
             return self.units.get(path, "m")
-        if path.startswith("/fields/") or path.startswith("/snapshots/"):
+        if path == "/snapshots/t":
+            return self.units.get(path, "s")
+        if path.startswith("/fields/") or path.startswith("/snapshots/"):  # a snapshot is a field at a time
             name = path.rsplit("/", 1)[-1]
-            return self.units.get(path, "s" if path == "/snapshots/t" else FIELD_UNITS.get(name, "1"))
+            return self.units.get(path, self.units.get(f"/fields/{name}", FIELD_UNITS.get(name, "1")))
         return self.units.get(path, "1")
 
     def save(self, path: str | os.PathLike, overwrite: bool = False) -> Path:

@@ -38,15 +38,9 @@ class Analytic(Driver):
         start = time.perf_counter()
         answer = geometry.analytic(rheology, cells)
         problem = answer.problem
-        law = rheology.unregularised()
         P = np.asarray(problem.pressure(problem.cell_coords()), float) * np.ones(problem.shape)
-        fields = cell_fields(problem, answer.u, answer.shear_rate, P)
-        rate, tau = answer.shear_rate, answer.shear_stress
-        yield_stress = law.yield_stress(P)
-        with np.errstate(divide="ignore", invalid="ignore"):  # the stress is exact: use it, not eta(|gd|)
-            fields.update(shear_stress=tau, friction=np.where(P > 0, tau / P, np.nan),
-                          viscosity=np.where(rate > 0, tau / rate, np.inf),
-                          yielded=((tau > yield_stress) if np.any(yield_stress > 0) else rate > 0).astype(np.int8))
+        # the stress is exact: the fields use it, not the regularised eta(|gd|) |gd|
+        fields = cell_fields(problem, answer.u, answer.shear_rate, P, shear_stress=answer.shear_stress)
         result = Result(mesh={a.name: a.centres for a in problem.axes}, fields=fields, converged=True,
                         iterations=0, residual_history=np.array([]), units=field_units(problem),
                         attrs={"solver": "analytic", "configured_solver": solver.name, "method": answer.method,

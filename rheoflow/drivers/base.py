@@ -50,8 +50,9 @@ def finish(geometry, problem, result, tally=None, extra=None):
     result.attrs.update(problem.notes)
     if tally is not None:
         result.attrs.update(tally.attrs())
+    result.diagnostics = dict(observables)  # what the geometry's diagnostics may build on
     diagnostics, profiles = geometry.diagnostics(problem, result)
-    result.diagnostics = {**observables, **diagnostics, **(extra or {})}
+    result.diagnostics.update({**diagnostics, **(extra or {})})
     result.profiles = profiles
     result.units.update({f"/diagnostics/{k}": u for k, u in geometry.observable_units.items()
                          if k in result.diagnostics})

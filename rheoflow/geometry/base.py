@@ -42,7 +42,7 @@ class Geometry(ABC):
     @abstractmethod
     def diagnostics(self, problem: Problem, result) -> tuple[dict, dict]:
         """Scalar diagnostics (HDF5 attributes) and profiles (datasets) of ``/diagnostics``, from the
-        result on the full domain; the observables are added to the scalars by the driver."""
+        result on the full domain; ``result.diagnostics`` already holds the observables."""
 
     # -- observables and post-processing, defined once ------------------------------------------
 

@@ -152,10 +152,6 @@ class Heap(Geometry):
             return InverseSlope(p.flow_rate, p.flow_rate_rtol, "flow_rate", p.flow_rate)
         return InverseSlope(p.Q_star * scale, p.flow_rate_rtol, "Q_star", p.Q_star)
 
-    def solve(self, solver, rheology, cells):
-        self.check_cells(cells)
-        return super().solve(solver, rheology, cells)
-
     def observables(self, problem, fields):
         return heap_observables(self, problem, fields["u"])
 

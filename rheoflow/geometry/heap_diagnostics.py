@@ -78,7 +78,7 @@ def interior_yielded(yielded):
 
 
 def heap_diagnostics(heap, problem, result):
-    """Diagnostics and profiles of the full-channel ``result`` (the observables are added by the driver)."""
+    """Diagnostics and profiles of the full-channel ``result`` (whose diagnostics hold the observables)."""
     from ..drivers.depth import STATIC_MARGIN
 
     p, m = heap.params, heap.material
@@ -88,7 +88,7 @@ def heap_diagnostics(heap, problem, result):
     f = result.fields
     u = f["u"]
     excess = f["shear_stress"] - problem.rheology.yield_stress(f["pressure"])
-    q = heap_observables(heap, problem, u[: problem.shape[0]])["flow_rate"]  # the solved cells
+    q = result.diagnostics["flow_rate"]  # the observable, from the solved cells
     v_surf = surface_velocity(u, z_axis)
     h = flowing_thickness(excess, z_axis)
     v_max, h_max = float(v_surf.max()), float(h.max())

@@ -210,16 +210,18 @@ class SimpleShear(Geometry):
 
     # -- diagnostics --------------------------------------------------------------------------------
 
-    observable_units = {"wall_velocity": "m/s"}
+    observable_units = {"wall_velocity": "m/s", "surface_velocity": "m/s", "flow_rate": "m^2/s"}
 
     def observables(self, problem, fields):
         """``wall_velocity`` [m/s]: imposed (rate-controlled), or the top cell's value extrapolated to
-        the plate with the rate the flow curve gives there (stress-controlled)."""
-        p = self.params
+        the plate with the rate the flow curve gives there (stress-controlled); ``surface_velocity``,
+        the velocity of the top cell [m/s], and ``flow_rate``, int u dz across the gap [m^2/s]."""
+        p, u = self.params, fields["u"]
+        observed = {"surface_velocity": float(u[-1]), "flow_rate": float(np.sum(u * problem.axes[0].widths))}
         if self.rate_controlled:
-            return {"wall_velocity": p.wall_velocity}
+            return {"wall_velocity": p.wall_velocity, **observed}
         rate = problem.rheology.unregularised().shear_rate(p.shear_stress, self.pressure_at(p.gap))
-        return {"wall_velocity": float(fields["u"][-1] + 0.5 * problem.axes[0].widths[-1] * rate)}
+        return {"wall_velocity": float(u[-1] + 0.5 * problem.axes[0].widths[-1] * rate), **observed}
 
     def diagnostics(self, problem, result):
         d, profiles = self._state(problem.rheology, result)

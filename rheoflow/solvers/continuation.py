@@ -48,12 +48,12 @@ def stalled_at_floor(rec, system, x, law, ref, r, r_before, reduction=0.5) -> bo
     return False
 
 
-def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations, progress=None,
-                 ref=None) -> tuple[np.ndarray, Record]:
+def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
+                 progress=None) -> tuple[np.ndarray, Record]:
     """Solve on each rheology of ``levels`` in turn (the last is the target) with ``iteration``.
     ``progress(level, levels, residual, tolerance, record)`` is called after every iteration."""
     rec = Record()
-    ref = ref or system.reference_norm(levels[0])
+    ref = system.reference_norm(levels[0])
     for k, law in enumerate(levels):
         tol = rtol if k == len(levels) - 1 else max(rtol, level_rtol)
         try:

@@ -26,7 +26,7 @@ from ..errors import ConfigError
 from ..problem import Problem
 from ..result import Result
 from ..schema import StrictModel
-from .base import Cells, CellsField, Solver, linear_solver
+from .base import Cells, CellsField, LinearSolverField, Solver, linear_solver
 
 
 class FipyParams(StrictModel):
@@ -45,8 +45,7 @@ class FipyParams(StrictModel):
     linearization: Literal["auto", "primal", "primal_dual"] = Field(
         "auto", description="Newton Jacobian: primal (exact), primal_dual (yield stress as a dual face "
                             "variable), auto = primal_dual for regularised yield-stress laws")
-    linear_solver: str = Field("superlu", description="linear solver of the Newton systems (a registered "
-                                                      "name: superlu, gmres_ilu, or a plugin's)")
+    linear_solver: str = LinearSolverField
 
     @model_validator(mode="after")
     def _decreasing(self):

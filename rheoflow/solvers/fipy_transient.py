@@ -31,7 +31,7 @@ from ..problem import Problem
 from ..result import Result
 from ..schema import StrictModel
 from . import timestepping as ts
-from .base import Cells, CellsField, Solver
+from .base import Cells, CellsField, LinearSolverField, Solver
 from .continuation import Record
 from .results import system_fields, to_fipy_order, unknown_fields
 
@@ -56,6 +56,7 @@ class FipyTransientParams(StrictModel):
     newton_max_iterations: int = Field(30, gt=0, description="Newton iterations per step before it is retried smaller")
     max_steps: int = Field(100_000, gt=0, description="accepted steps allowed")
     progress: bool = Field(True, description="progress bar on stderr (only when it is a terminal)")
+    linear_solver: str = LinearSolverField
 
     @field_validator("output_times")
     @classmethod
@@ -90,18 +91,9 @@ class FipyTransient(Solver):
         recorder.step(0.0, x, 0.0, march.steady_residual(x), 0)
         with ProgressBar(p.t_end, label="rheoflow t", enabled=None if p.progress else False) as bar:
             x, t, message, steady = march.run(x, recorder, bar)
-            if steady or t >= p.t_end * (1 - 1e-12):
+            finished = steady or t >= p.t_end * (1 - 1e-12)
+            if finished:
                 bar.update(p.t_end, note=message, force=True)  # a run that ended early ends the bar too
-        finished = steady or t >= p.t_end * (1 - 1e-12)
-        fields_now = system_fields(system, x)
-        ill_posed_max = max(recorder.ill_posed_max, _ill_posed_fraction(problem, fields_now))
-        notes = []
-        if ill_posed_max > 0:
-            note = (f"{law.name}: up to {100 * ill_posed_max:.1f}% of the cells were in the ill-posed region of "
-                    "the law (Barker et al. 2015); 2-D transient results there may not converge under grid "
-                    "refinement (see /fields/ill_posed, /snapshots/ill_posed)")
-            warnings.warn(note, IllPosedWarning, stacklevel=2)
-            notes.append(note)
         accepted = np.asarray(recorder.series["dt"][1:], float)
         n_steps = len(accepted)
         rec = Record(iterations=n_steps, linear_solves=march.stats["linear_solves"],
@@ -117,15 +109,18 @@ class FipyTransient(Solver):
             "t_final": t, "steady_state_reached": bool(steady),
             "convergence_criterion": "steady: relative residual |R|_2 / |R(u=0)|_2; residual_history "
                                      "holds it after every accepted step",
-            "linear_solver": march.linear.describe(), "ill_posed_fraction_max": ill_posed_max,
-            "message": message})
+            "linear_solver": march.linear.describe(), "message": message})
         result.time = {k: np.asarray(v, float) for k, v in recorder.series.items()}
         result.units.update(recorder.units())
         result.snapshots = recorder.snapshots()
-        result.units.update({f"/snapshots/{k}": ("s" if k == "t" else result.units.get(f"/fields/{k}", "1"))
-                             for k in result.snapshots})
-        if notes:
-            result.attrs["transient_notes"] = "; ".join(notes)
+        ill_posed_max = max(recorder.ill_posed_max, _ill_posed_fraction(problem, result.fields))
+        result.attrs["ill_posed_fraction_max"] = ill_posed_max
+        if ill_posed_max > 0:
+            note = (f"{law.name}: up to {100 * ill_posed_max:.1f}% of the cells were in the ill-posed region of "
+                    "the law (Barker et al. 2015); 2-D transient results there may not converge under grid "
+                    "refinement (see /fields/ill_posed, /snapshots/ill_posed)")
+            warnings.warn(note, IllPosedWarning, stacklevel=2)
+            result.attrs["transient_notes"] = note
         result.wall_time_s = time.perf_counter() - start
         return result
 
@@ -187,7 +182,7 @@ class March:
         self.mass = system.problem.material.rho * system.mass
         self.order = ts.ORDER[p.scheme]
         self.ref = system.reference_norm(law)
-        self.linear = linear_solver(getattr(p, "linear_solver", "superlu"))
+        self.linear = linear_solver(p.linear_solver)
         self.stats = {"rejected_error": 0, "rejected_newton": 0, "linear_solves": 0}
         n = system.n_cells
         self.velocity = slice(0, n)  # the local error is measured on the velocity (extra fields are quasi-static)

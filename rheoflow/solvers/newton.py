@@ -17,10 +17,8 @@ import scipy.sparse as sp
 from ..problem import Cartesian
 from ..rheology.base import YieldStressLaw
 from .linear import LinearSolver, SuperLU
-from .operators import FluxJacobian  # noqa: F401  (re-exported: the assembly of every linearisation)
 
 MEMORY = 8  # residuals the non-monotone line search compares against
-LINEAR_SOLVER = SuperLU.name
 
 
 class Newton:

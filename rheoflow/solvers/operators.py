@@ -111,7 +111,8 @@ class Discretization:
         xf = np.asarray(mesh.faceCenters.value, dtype=float).reshape(dim, nf)
         vol = np.asarray(mesh.cellVolumes, dtype=float)
         metric = Metric.build(problem, spec, xf, xc)
-        area = np.asarray(mesh._faceAreas, dtype=float) * metric.flux
+        plain_area = np.asarray(mesh._faceAreas, dtype=float)
+        area = plain_area * metric.flux
         coords_f = {name: xf[k] for k, name in enumerate(names)}
         coords_c = {name: xc[k] for k, name in enumerate(names)}
 
@@ -151,7 +152,6 @@ class Discretization:
         D = sp.csr_matrix((np.concatenate([np.ones(nf), -np.ones(len(f_int))]),
                            (np.concatenate([c0, c1[f_int]]), np.concatenate([np.arange(nf), f_int]))),
                           shape=(nc, nf))
-        plain_area = np.asarray(mesh._faceAreas, dtype=float)
         Gc_blocks, gc_wall = [], []
         for k in range(dim):
             S = sp.csr_matrix(D @ sp.diags(plain_area * n[k]) / vol[:, None])
@@ -255,48 +255,37 @@ class Discretization:
 
     # -- the momentum residual and its Jacobian ---------------------------------------------------
 
-    def viscosity(self, q, rheology, face_fields=None):
-        """Face viscosity, its derivative by |gd| and by each extra field's face value."""
-        mag = self.face_shear_rate(q)
+    def _viscosity(self, mag, rheology, face_fields, derivatives=False):
+        """Face viscosity at the face shear rate ``mag``; with ``derivatives`` also d eta/d|gd| and
+        ``{field: d eta/d face value}`` (a local law: no fields)."""
         if face_fields:
-            return rheology.coupled_viscosity(mag, self.face_pressure, face_fields)
-        return rheology.viscosity(mag, self.face_pressure), None, {}
+            eta, deta, by_field = rheology.coupled_viscosity(mag, self.face_pressure, face_fields)
+            return (eta, deta, by_field) if derivatives else eta
+        eta = rheology.viscosity(mag, self.face_pressure)
+        return (eta, rheology.viscosity_derivative(mag, self.face_pressure), {}) if derivatives else eta
 
     def face_viscosity(self, q, rheology, face_fields=None):
-        return self.viscosity(q, rheology, face_fields)[0]
+        return self._viscosity(self.face_shear_rate(q), rheology, face_fields)
 
     def residual(self, q, rheology, face_fields=None):
         g = self.face_gradient(q)
-        mag = self.metric.stretch_face * np.linalg.norm(g, axis=0)
-        if face_fields:
-            eta = rheology.coupled_viscosity(mag, self.face_pressure, face_fields)[0]
-        else:
-            eta = rheology.viscosity(mag, self.face_pressure)
-        flux = self.areas * eta * np.einsum("kf,kf->f", self.normals, g)
-        R = self.D @ flux + self.force
+        eta = self._viscosity(self.metric.stretch_face * np.linalg.norm(g, axis=0), rheology, face_fields)
+        R = self.D @ (self.areas * eta * np.einsum("kf,kf->f", self.normals, g)) + self.force
         return R - self.robin * q if self.has_robin else R
-
-    def flux_coefficients(self, g, eta, deta):
-        """``c_k = A w [eta n_k + deta s (n.g) g_k / |g|]``: d flux / d g_k, shape (dim, n_faces)."""
-        mag = np.linalg.norm(g, axis=0)
-        gn = np.einsum("kf,kf->f", self.normals, g)
-        along = self.areas * deta * self.metric.stretch_face * gn / np.maximum(mag, _TINY)
-        return self.areas * eta * self.normals + along * g
 
     def residual_and_jacobian(self, q, rheology, face_fields=None):
         """Residual and exact Jacobian by ``q``; with extra fields also ``{name: d flux/d face value}``
-        times the face normal gradient (for :class:`rheoflow.solvers.system.System`)."""
+        times the face normal gradient (for :class:`rheoflow.solvers.system.System`).
+
+        The Jacobian's face coefficients are ``c_k = A w [eta n_k + deta s (n.g) g_k / |g|]``,
+        d flux / d g_k."""
         g = self.face_gradient(q)
-        mag = self.metric.stretch_face * np.linalg.norm(g, axis=0)
-        if face_fields:
-            eta, deta, by_field = rheology.coupled_viscosity(mag, self.face_pressure, face_fields)
-        else:
-            eta = rheology.viscosity(mag, self.face_pressure)
-            deta = rheology.viscosity_derivative(mag, self.face_pressure)
-            by_field = {}
+        norm = np.linalg.norm(g, axis=0)
+        eta, deta, by_field = self._viscosity(self.metric.stretch_face * norm, rheology, face_fields, True)
         gn = np.einsum("kf,kf->f", self.normals, g)
         R = self.D @ (self.areas * eta * gn) + self.force
-        J = self.flux_jacobian.assemble(self.flux_coefficients(g, eta, deta))
+        along = self.areas * deta * self.metric.stretch_face * gn / np.maximum(norm, _TINY)
+        J = self.flux_jacobian.assemble(self.areas * eta * self.normals + along * g)
         if self.has_robin:
             R = R - self.robin * q
             J = (J - sp.diags(self.robin)).tocsc()

@@ -23,18 +23,22 @@ def to_fipy_order(values: np.ndarray):
 
 
 def cell_fields(problem, u: np.ndarray, shear_rate: np.ndarray, pressure: np.ndarray,
-                extra: dict | None = None) -> dict:
+                extra: dict | None = None, shear_stress: np.ndarray | None = None) -> dict:
     """The core contract's cell fields from the velocity, the cell shear rate and the pressure
     (and a law's extra fields, e.g. the fluidity, which may enter its viscosity).
 
     ``yielded`` uses the stress criterion ``|tau| > tau_y(P)`` (docs/physics.md section 4), never a
-    strain-rate threshold; ``friction`` is ``|tau|/P`` and ``inertial_number`` ``|gd| d/sqrt(P/rho_s)``."""
+    strain-rate threshold; ``friction`` is ``|tau|/P`` and ``inertial_number`` ``|gd| d/sqrt(P/rho_s)``.
+    Where the stress is known exactly (an analytic answer), ``shear_stress`` gives it and the viscosity
+    is ``|tau|/|gd|`` (infinite in rigid cells) rather than the law's regularised one."""
     law, m = problem.rheology, problem.material
-    if extra:
-        eta = law.coupled_viscosity(shear_rate, pressure, extra)[0]
+    if shear_stress is not None:
+        tau = np.asarray(shear_stress, float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            eta = np.where(shear_rate > 0, tau / shear_rate, np.inf)
     else:
-        eta = law.viscosity(shear_rate, pressure)
-    tau = eta * shear_rate
+        eta = law.coupled_viscosity(shear_rate, pressure, extra)[0] if extra else law.viscosity(shear_rate, pressure)
+        tau = eta * shear_rate
     with np.errstate(divide="ignore", invalid="ignore"):
         friction = np.where(pressure > 0, tau / pressure, np.nan)
         inertial = np.where(pressure > 0, shear_rate * m.d / np.sqrt(pressure / m.rho_s), np.nan)

@@ -78,10 +78,6 @@ class System:
         return self.n_cells * len(self.names)
 
     @property
-    def volumes(self) -> np.ndarray:  # one entry per unknown (Newton sizes its vectors with it)
-        return np.zeros(self.size)
-
-    @property
     def mass(self) -> np.ndarray:
         """The lumped mass over rho per unknown: the velocity's, zero for the (quasi-static) extra fields."""
         return np.concatenate([self.momentum.mass] + [np.zeros(self.n_cells)] * len(self.equations))
