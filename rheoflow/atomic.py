@@ -1,5 +1,9 @@
 """The one way rheoflow writes a file: atomically, and never over an existing file unless asked.
 
+:func:`check_output` is the output policy every verb applies before any work (and :func:`atomic_write`
+again when it writes): an existing file is replaced only with ``overwrite``; a folder, a path under a
+file, or a folder that cannot be written is refused.
+
 The content is written to a temporary file of a unique name (``.NAME.<random>.tmp``, so that two
 writers never share one) in the destination's folder, then moved into place when complete: a crash
 leaves no half-written file, and a reader sees the old file or the new one, never a mix. Without
@@ -8,22 +12,57 @@ leaves no half-written file, and a reader sees the old file or the new one, neve
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import Callable
 
 from .errors import ConfigError
 
 
-def exists_message(path: Path) -> str:
-    return f"output {path} exists; choose another path (-o) or pass --overwrite"
+def check_output(path: str | os.PathLike, overwrite: bool = False, option: str = "-o") -> Path:
+    """Refuse, before any work, an output file that cannot be written: an existing file without
+    ``overwrite``, a folder (with or without it), a path under a file, a folder that is not writable.
+    ``option`` names the command-line option that chose the path. Missing folders are made later."""
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise ConfigError(f"output {path} is a folder; give a file path ({option})")
+        if path.exists() and not overwrite:
+            raise ConfigError(f"output {path} exists; choose another path ({option}) or pass --overwrite")
+        _check_folder(path, path.parent)
+    except OSError as exc:  # e.g. a folder on the way that cannot be searched
+        raise ConfigError(f"output {path}: cannot check it: {exc.strerror or exc}") from None
+    return path
+
+
+def check_output_folder(path: str | os.PathLike, option: str = "-o") -> Path:
+    """Refuse, before any work, an output folder that is a file, lies under a file, or cannot be
+    written (an existing folder is fine: its contents are added to)."""
+    path = Path(path)
+    try:
+        if path.exists() and not path.is_dir():
+            raise ConfigError(f"output folder {path} is a file; give a folder ({option})")
+        _check_folder(path, path)
+    except OSError as exc:
+        raise ConfigError(f"output {path}: cannot check it: {exc.strerror or exc}") from None
+    return path
+
+
+def _check_folder(path: Path, folder: Path) -> None:
+    """``folder`` (made as needed) must lie under a writable folder, not under a file."""
+    existing = folder
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ConfigError(f"output {path}: {existing} is a file, not a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ConfigError(f"output {path}: the folder {existing} is not writable")
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[str], None], overwrite: bool = False) -> Path:
     """Call ``write(temporary_name)`` to produce the file, then move it to ``path``."""
-    path = Path(path)
-    if path.exists() and not overwrite:
-        raise ConfigError(exists_message(path))
+    import tempfile  # here, not at import: the CLI's start-up imports this module for check_output
+
+    path = check_output(path, overwrite)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
@@ -34,7 +73,7 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], None], overwrit
         else:
             os.link(tmp, path)  # fails, rather than overwrites, if the file appeared meanwhile
     except FileExistsError:
-        raise ConfigError(exists_message(path)) from None
+        raise ConfigError(f"output {path} exists; choose another path (-o) or pass --overwrite") from None
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)

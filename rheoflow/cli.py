@@ -5,16 +5,17 @@ solution, 4 not converged). Errors print one line each; ``--debug`` (before or a
 prints the traceback, and keeps the exit code. Only argparse is imported up front so that ``--help``
 answers at once. ``python -m rheoflow`` is the same command.
 
-Outputs follow one policy, :func:`check_output`, checked before any work: an existing file is
-replaced only with ``--overwrite``, and a folder, a file where a folder should be, or a folder that
-cannot be written is refused.
+Outputs follow one policy, :func:`rheoflow.atomic.check_output`, checked before any work: an
+existing file is replaced only with ``--overwrite``, and a folder, a file where a folder should be, or
+a folder that cannot be written is refused.
 """
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
+
+from .atomic import check_output  # light: os, tempfile, pathlib
 
 
 class _Version(argparse.Action):
@@ -114,54 +115,6 @@ def _report(exc: BaseException, debug: bool) -> int:
     hint = "" if debug else " (rerun with --debug for the traceback)"
     print(f"rheoflow: internal error: {what}{hint}", file=sys.stderr)
     return 1
-
-
-# -- outputs ---------------------------------------------------------------------------------------
-
-def check_output(path: str | os.PathLike, overwrite: bool = False, option: str = "-o") -> Path:
-    """Refuse, before any work, an output file that cannot be written: an existing file without
-    ``overwrite``, a folder (with or without it), a path under a file, a folder that is not writable.
-    ``option`` names the command-line option that chose the path. Missing folders are made later."""
-    from .errors import ConfigError
-
-    path = Path(path)
-    try:
-        if path.is_dir():
-            raise ConfigError(f"output {path} is a folder; give a file path ({option})")
-        if path.exists() and not overwrite:
-            raise ConfigError(f"output {path} exists; choose another path ({option}) or pass --overwrite")
-        _check_folder(path, path.parent)
-    except OSError as exc:  # e.g. a folder on the way that cannot be searched
-        raise ConfigError(f"output {path}: cannot check it: {exc.strerror or exc}") from None
-    return path
-
-
-def check_output_folder(path: str | os.PathLike, option: str = "-o") -> Path:
-    """Refuse, before any work, an output folder that is a file, lies under a file, or cannot be
-    written (an existing folder is fine: its contents are added to)."""
-    from .errors import ConfigError
-
-    path = Path(path)
-    try:
-        if path.exists() and not path.is_dir():
-            raise ConfigError(f"output folder {path} is a file; give a folder ({option})")
-        _check_folder(path, path)
-    except OSError as exc:
-        raise ConfigError(f"output {path}: cannot check it: {exc.strerror or exc}") from None
-    return path
-
-
-def _check_folder(path: Path, folder: Path) -> None:
-    """``folder`` (made as needed) must lie under a writable folder, not under a file."""
-    from .errors import ConfigError
-
-    existing = folder
-    while not existing.exists() and existing != existing.parent:
-        existing = existing.parent
-    if not existing.is_dir():
-        raise ConfigError(f"output {path}: {existing} is a file, not a folder")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise ConfigError(f"output {path}: the folder {existing} is not writable")
 
 
 # -- config files ----------------------------------------------------------------------------------

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_write
+from .atomic import atomic_write, check_output
 from .errors import ConfigError
 from .figures import pyplot, save
 
@@ -85,9 +85,7 @@ def curves(pairs, pressure: float, variable: str, lo: float, hi: float, points: 
 
 def write(curves_: list[Curve], path: str | Path, overwrite: bool = False) -> Path:
     """HDF5 (``.h5``, ``.hdf5``) or CSV (``.csv``), never over an existing file unless ``overwrite``."""
-    path = Path(path)
-    if path.exists() and not overwrite:
-        raise ConfigError(f"output {path} exists; choose another path (-o) or pass --overwrite")
+    path = check_output(path, overwrite, "-o")
     suffix = path.suffix.lower()
     if suffix not in (".h5", ".hdf5", ".csv"):
         raise ConfigError(f"flowcurve -o {path}: the table must end in .h5, .hdf5 or .csv")
@@ -118,8 +116,7 @@ def write(curves_: list[Curve], path: str | Path, overwrite: bool = False) -> Pa
 def figure(curves_: list[Curve], path: str | Path, variable: str, overwrite: bool = False) -> Path:
     """mu against I (log I), as in Fig. 1 of the paper, or tau against |gd| (log-log); never over an
     existing file unless ``overwrite``."""
-    if Path(path).exists() and not overwrite:
-        raise ConfigError(f"output {path} exists; choose another path (--figure) or pass --overwrite")
+    check_output(path, overwrite, "--figure")
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(5.5, 4.0), constrained_layout=True)
     for c in curves_:
@@ -139,7 +136,6 @@ def figure(curves_: list[Curve], path: str | Path, variable: str, overwrite: boo
 def run_cli(args) -> int:
     """The ``rheoflow flowcurve`` verb. The table and the figure are checked before anything is
     computed: neither replaces an existing file without ``--overwrite`` (as every verb's output)."""
-    from .cli import check_output
 
     if args.output:
         check_output(args.output, args.overwrite, "-o")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .atomic import check_output
 from .errors import ConfigError
 from .figures import pyplot, save
 
@@ -92,9 +93,7 @@ def plot_result(source, output=None, overwrite=False) -> Path:
         if isinstance(source, Result):
             raise ConfigError("plot: give an output image path for an in-memory result")
         output = Path(source).with_suffix(".png")
-    output = Path(output)
-    if output.exists() and not overwrite:
-        raise ConfigError(f"output {output} exists; choose another path (-o) or pass --overwrite")
+    output = check_output(output, overwrite)
     for accepts, draw in FIGURES:
         if accepts(result):
             return draw(result, output)

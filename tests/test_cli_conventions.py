@@ -1,6 +1,7 @@
 """Command-line conventions: --version, python -m rheoflow, --debug on either side of the verb and
 keeping the exit code, a study file given to run/validate (and a run config to study), one output
 policy for every verb, checked before any work."""
+import os
 import subprocess
 import sys
 import types
@@ -174,9 +175,9 @@ def test_run_refuses_an_output_under_a_file_before_solving(cli, tmp_path, no_sol
 def test_run_refuses_a_folder_it_cannot_write_before_solving(cli, tmp_path, no_solve, monkeypatch):
     locked = tmp_path / "locked"
     locked.mkdir()
-    real = cli_module.os.access
+    real = os.access
     # root may write anywhere, so the refusal is simulated where os.access answers for the folder
-    monkeypatch.setattr(cli_module.os, "access", lambda p, mode, **kw: False if Path(p) == locked else real(p, mode, **kw))
+    monkeypatch.setattr(os, "access", lambda p, mode, **kw: False if Path(p) == locked else real(p, mode, **kw))
     for target in (locked / "x.h5", locked / "new" / "x.h5"):
         code, out, err = cli("run", "-o", target, "--set", "solver.cells=20")
         assert code == 2 and out == ""

@@ -24,7 +24,8 @@ def add_parser(sub) -> None:
 def main(args) -> int:
     from pathlib import Path
 
-    from ..cli import check_output_folder, file_kind
+    from ..atomic import check_output_folder
+    from ..cli import file_kind
     from ..config import read_yaml
     from ..errors import ConfigError
     from . import summary
