@@ -60,7 +60,9 @@ class Result:
 
     @property
     def config(self) -> dict:
-        return yaml.safe_load(self.attrs.get("config", "{}"))
+        from .config import load_yaml_text  # the guarded loader: a result file may come from anywhere
+
+        return load_yaml_text(self.attrs.get("config", "{}"))
 
     @property
     def u(self) -> np.ndarray:
@@ -132,7 +134,9 @@ class Result:
                     units[f"/{group}/{name}"] = _py(ds.attrs.get("units", "1"))
             diag = f.get("diagnostics")
             diagnostics = {k: _py(v) for k, v in diag.attrs.items()} if diag is not None else {}
-            scalar_units = yaml.safe_load(diagnostics.pop("attribute_units", "") or "{}")
+            from .config import load_yaml_text
+
+            scalar_units = load_yaml_text(diagnostics.pop("attribute_units", "") or "{}")
             units.update({f"/diagnostics/{k}": v for k, v in scalar_units.items()})
             history = f["convergence/residual_history"][()] if "convergence" in f else np.array([])
         return cls(mesh=data["mesh"], fields=data["fields"], converged=bool(attrs.pop("converged")),
