@@ -40,7 +40,7 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import yaml
+from rheoflow.config import assign, read_yaml  # the parent's own: --set's dotted assignment
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -50,19 +50,15 @@ MARK = "@@compare_revisions@@"
 
 
 def _yaml(rel: str) -> dict:
-    return yaml.safe_load((CONFIGS / rel).read_text())
+    return read_yaml(CONFIGS / rel)
 
 
-def _with(base: dict, **sections) -> dict:
+def _with(base: dict, **settings) -> dict:
     """A copy of ``base`` with keys set by dotted path (``solver__cells=...`` sets solver.cells); a
     whole section is replaced by giving its name alone (``rheology={...}``), as ``--set`` does."""
     cfg = copy.deepcopy(base)
-    for key, value in sections.items():
-        path = key.split("__")
-        node = cfg
-        for part in path[:-1]:
-            node = node.setdefault(part, {})
-        node[path[-1]] = copy.deepcopy(value)
+    for key, value in settings.items():
+        assign(cfg, key.replace("__", "."), copy.deepcopy(value), f"scene setting {key}")
     return cfg
 
 
