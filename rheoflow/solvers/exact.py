@@ -53,10 +53,13 @@ STALL = 0.7
 """Multiplier updates that shrink the defect by less than this factor have stalled."""
 PENALTY_SCALE = 1e-1
 """Strain-rate scale ``tau_y/r`` of the penalty, in units of sqrt(g/d)."""
+DUAL_SCALES = (1e-2, 1e-4, 1e-6, 1e-8, 1e-9)
+"""The penalty's strain-rate scales on the dual mesh (2-D), in sqrt(g/d): one multiplier update each,
+then updates at the last. Below 1e-9 the penalty's round-off (``r |g|`` beside ``tau_y``) shows in u."""
 DEFECT_FLOOR = 1e-9
 """A defect that stops halving beneath this (relative) is at its round-off floor: accepted, and said."""
-MAX_UPDATES = 10  # multiplier updates at most (they converge in 1-5 where they converge at all)
-ANDERSON_DEPTH = 5
+MAX_UPDATES = int(__import__('os').environ.get('RF_MAXUP', 10))  # multiplier updates at most (they converge in 1-5 where they converge at all)
+ANDERSON_DEPTH = int(__import__('os').environ.get('RF_AD', 5))
 
 
 def check_exact(problem) -> None:
@@ -85,14 +88,57 @@ class Multiplier:
     scale: float  # the strain-rate scale tau_y/r [1/s], for the record
 
 
+class FaceFluxes:
+    """The FV face gradient of a :class:`~rheoflow.solvers.operators.Discretization` as the operator of
+    :class:`ProximalSystem` (the 1-D scenes): per face a gradient vector, balance ``sum_f D A n.lam +
+    force`` (and a Robin side's ``-robin u``). :class:`~rheoflow.solvers.dual_mesh.DualMesh` is the
+    2-D one, with the same interface."""
+
+    def __init__(self, disc):
+        self.disc = disc
+        self.pressure, self.weights, self.g_wall = disc.face_pressure, disc.areas, disc.g_wall
+        self.n_cells, self.dim = disc.n_cells, disc.dim
+        self.incidence = abs(disc.D)
+
+    def gradient(self, u):
+        return self.disc.face_gradient(u)
+
+    def divergence(self, lam):
+        d = self.disc
+        return d.D @ (d.areas * np.einsum("kf,kf->f", d.normals, lam))
+
+    def balance(self, u, lam):
+        R = self.divergence(lam) + self.disc.force
+        return R - self.disc.robin * u if self.disc.has_robin else R
+
+    def jacobian(self, r, iso, aniso, unit):
+        """``d balance / d u`` for ``d lam/d g = r (iso I + aniso unit unit^T)`` per face."""
+        import scipy.sparse as sp
+
+        d = self.disc
+        un = np.einsum("kf,kf->f", unit, d.normals)
+        J = d.flux_jacobian.assemble(d.areas * r * (iso * d.normals + aniso * un * unit))
+        return (J - sp.diags(d.robin)).tocsc() if d.has_robin else J
+
+    def cell_shear_rate(self, u, strain):
+        return self.disc.cell_shear_rate(u)
+
+    def floor(self, u, r) -> float:
+        d = self.disc
+        spread = abs(d.Gn) @ np.abs(u) + np.abs(d.gn_wall)
+        return float(np.finfo(float).eps * np.linalg.norm(abs(d.D) @ (d.areas * r * spread)))
+
+
 class ProximalSystem:
     """The u-equation of step 1 for a :class:`Multiplier` level: what :class:`~rheoflow.solvers.newton.
     Newton` and :func:`~rheoflow.solvers.continuation.continuation` need (``residual``,
-    ``residual_and_jacobian``, ``residual_floor``, ``reference_norm``)."""
+    ``residual_and_jacobian``, ``residual_floor``, ``reference_norm``), on an operator ``op``
+    (:class:`FaceFluxes` or :class:`~rheoflow.solvers.dual_mesh.DualMesh`): per element (face or
+    triangle) a gradient ``op.gradient(u)``, and the balance ``op.balance(u, lam)``."""
 
-    def __init__(self, disc, law):
-        self.disc, self.law = disc, law
-        self.tau_y = np.maximum(law.yield_stress(disc.face_pressure), 0.0)
+    def __init__(self, op, law):
+        self.op, self.law = op, law
+        self.tau_y = np.maximum(law.yield_stress(op.pressure), 0.0)
 
     # -- the proximal map Pi and its generalised derivative ---------------------------------------
 
@@ -121,75 +167,64 @@ class ProximalSystem:
         s = np.zeros_like(mag)
         on = np.flatnonzero(yielded)
         if len(on):
-            s[on] = self.strain_rate(mag[on] - self.tau_y[on], level.r[on], self.disc.face_pressure[on])
+            s[on] = self.strain_rate(mag[on] - self.tau_y[on], level.r[on], self.op.pressure[on])
         stress = np.where(yielded, mag - level.r * s, mag)  # tau_y + eta_rate s where yielded
         return q, np.where(yielded, stress / np.maximum(mag, _TINY), 1.0) * q, s, yielded
 
     def residual(self, u, level):
-        d = self.disc
-        _, lam, _, _ = self.project(level, d.face_gradient(u))
-        R = d.D @ (d.areas * np.einsum("kf,kf->f", d.normals, lam)) + d.force
-        return R - d.robin * u if d.has_robin else R
+        _, lam, _, _ = self.project(level, self.op.gradient(u))
+        return self.op.balance(u, lam)
 
     def residual_and_jacobian(self, u, level):
-        import scipy.sparse as sp
-
-        d = self.disc
-        q, lam, s, yielded = self.project(level, d.face_gradient(u))
+        q, lam, s, yielded = self.project(level, self.op.gradient(u))
         mag = np.linalg.norm(q, axis=0)
         unit = q / np.maximum(mag, _TINY)
-        P = d.face_pressure
+        P = self.op.pressure
         eta = self.law.rate_viscosity(s, P)
         stiff = eta + self.law.rate_viscosity_derivative(s, P) * s  # d(eta s)/ds
         along = np.where(yielded, stiff / (stiff + level.r), 1.0)  # d|Pi|/d|q|
         across = np.where(yielded, (mag - level.r * s) / np.maximum(mag, _TINY), 1.0)  # |Pi|/|q|
-        un = np.einsum("kf,kf->f", unit, d.normals)
-        c = d.areas * level.r * (across * d.normals + (along - across) * un * unit)
-        R = d.D @ (d.areas * np.einsum("kf,kf->f", d.normals, lam)) + d.force
-        J = d.flux_jacobian.assemble(c)
-        if d.has_robin:
-            return R - d.robin * u, (J - sp.diags(d.robin)).tocsc()
-        return R, J
+        return self.op.balance(u, lam), self.op.jacobian(level.r, across, along - across, unit)
 
     def defect(self, u, level) -> tuple[np.ndarray, np.ndarray, float]:
-        """``(lam', d, |A r (g - d)|)`` after step 2 at ``u``."""
-        g = self.disc.face_gradient(u)
+        """``(lam', d, |w r (g - d)|)`` after step 2 at ``u``."""
+        g = self.op.gradient(u)
         q, lam, s, yielded = self.project(level, g)
         strain = (q - lam) / level.r
-        return lam, strain, float(np.linalg.norm(self.disc.areas * level.r * (g - strain)))
+        return lam, strain, float(np.linalg.norm(self.op.weights * level.r * (g - strain)))
 
     def compatible_velocity(self, level, strain):
-        """The velocity whose face gradient is closest to ``strain`` in the penalty's flux,
-        ``sum_f D A r n.(g(u) - strain) = 0`` (ALG2's velocity step without the multiplier): the start
+        """The velocity whose gradient is closest to ``strain`` in the penalty's norm,
+        ``divergence(r (g(u) - strain)) = 0`` (ALG2's velocity step without the multiplier): the start
         after a multiplier update, where ``q = lam' + r g(u)`` keeps the previous ``q`` (and so the
         previous equilibrium) as nearly as the grid allows. One linear solve, with a fixed matrix."""
         import scipy.sparse as sp
         import scipy.sparse.linalg as spla
 
-        d = self.disc
+        op = self.op
         if getattr(self, "_lu_level", None) is not level.r:
-            K = d.flux_jacobian.assemble(d.areas * level.r * d.normals)
+            one = np.ones_like(level.r)
+            K = op.jacobian(level.r, one, 0 * one, np.zeros((op.dim, len(one))))
+            if isinstance(op, FaceFluxes) and op.disc.has_robin:  # the penalty's operator alone
+                K = K + sp.diags(op.disc.robin)
             self._lu = spla.splu(sp.csc_matrix(K), permc_spec="MMD_AT_PLUS_A")
             self._lu_level = level.r
-        rhs = d.D @ (d.areas * level.r * np.einsum("kf,kf->f", d.normals, d.g_wall - strain))
-        return self._lu.solve(-rhs)
+        return self._lu.solve(-op.divergence(level.r * (op.g_wall - strain)))
 
     def residual_floor(self, u, level) -> float:
-        d = self.disc
-        spread = abs(d.Gn) @ np.abs(u) + np.abs(d.gn_wall)
-        return float(np.finfo(float).eps * np.linalg.norm(abs(d.D) @ (d.areas * level.r * spread)))
+        return self.op.floor(u, level.r)
 
     def reference_norm(self, level) -> float:
         """|R(u=0)| without multiplier (the driving forces): every level is measured against it."""
         unloaded = Multiplier(level.law, level.r, np.zeros_like(level.lam), level.scale)
-        return max(float(np.linalg.norm(self.residual(np.zeros(self.disc.n_cells), unloaded))), 1e-300)
+        return max(float(np.linalg.norm(self.residual(np.zeros(self.op.n_cells), unloaded))), 1e-300)
 
     def level(self, scale_per_s, lam=None) -> Multiplier:
         """Penalty ``r = tau_y/eps + eta_rate(eps)`` at the strain-rate scale ``eps`` [1/s]."""
-        P = self.disc.face_pressure
+        P = self.op.pressure
         r = self.tau_y / scale_per_s + self.law.rate_viscosity(np.full_like(P, scale_per_s), P)
         r = np.maximum(r, 1e-12 * max(float(r.max()), _TINY))
-        return Multiplier(self.law, r, np.zeros((self.disc.dim, self.disc.n_faces)) if lam is None else lam,
+        return Multiplier(self.law, r, np.zeros((self.op.dim, len(P))) if lam is None else lam,
                           scale_per_s)
 
 
@@ -259,15 +294,18 @@ def path_following(system, law, x0, rtol, level_rtol, max_iterations, linear, li
     return x, stress, np.where(rigid, 0.0, g), rec
 
 
-def multiplier_polish(system, law, x, stress, rtol, max_iterations, linear, line_search, progress, rec):
-    """Multiplier updates from the path-following answer until the defect is below ``rtol``; returns
-    ``(u, lam, d, record, converged)`` (the record of the updates only)."""
+def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_search, progress, rec,
+                      scales=(PENALTY_SCALE,)):
+    """Multiplier updates on ``prox`` (a :class:`ProximalSystem`) from ``x`` and the multiplier ``stress``
+    until the defect is below ``rtol``; the penalty's strain-rate scale runs through ``scales`` (in
+    sqrt(g/d)), one update per scale, and stays at the last (the method of multipliers with increasing
+    penalty: the first levels are Huber regularisations of falling scale, each about its multiplier).
+    Returns ``(u, lam, d, record)`` (the record of the updates only)."""
     from .continuation import Record, continuation
     from .newton import Newton
 
-    disc = system.momentum
-    prox = ProximalSystem(disc, law)
-    level = prox.level(PENALTY_SCALE * law.material.shear_rate_scale, stress)
+    rate = law.material.shear_rate_scale
+    level = prox.level(scales[0] * rate, stress)
     out = Record()
     x, sub = continuation(prox, [level], x, Newton(prox, linear, line_search), rtol, rtol,
                           max_iterations - rec.iterations, progress)
@@ -276,39 +314,45 @@ def multiplier_polish(system, law, x, stress, rtol, max_iterations, linear, line
     out.multiplier_updates = 0
     lam, strain, defect = prox.defect(x, level)
     out.defect = defect / ref
-    history = []  # Anderson mixing of the multiplier updates (Walker & Ni 2011)
+    history = []  # Anderson mixing of the multiplier updates (Walker & Ni 2011), at the last penalty
     current = level.lam
     previous = math.inf
     while out.converged and (out.defect > rtol or not out.multiplier_updates):  # one update at least:
         # the d-compatible restart makes rigid zones exactly rigid
-        if out.defect <= DEFECT_FLOOR and out.defect > 0.5 * previous:
+        final = out.multiplier_updates >= len(scales) - 1  # at the last penalty
+        if final and out.defect <= DEFECT_FLOOR and out.defect > 0.5 * previous:
             out.floor_limited = True
             out.message = (f"compatibility defect {out.defect:.2e} stalled at its round-off floor, above rtol "
                            f"{rtol:g}")
             break
-        if (out.multiplier_updates >= MAX_UPDATES or rec.iterations + out.iterations >= max_iterations
-                or out.defect > STALL * previous):
+        if (out.multiplier_updates >= MAX_UPDATES + len(scales) - 1
+                or rec.iterations + out.iterations >= max_iterations or (final and out.defect > STALL * previous)):
             out.converged = False
             out.message = (f"multiplier updates stalled after {out.multiplier_updates} (compatibility defect "
                            f"{out.defect:.2e} above rtol {rtol:g})")
             break
-        previous = out.defect
-        history.append((current.ravel().copy(), (lam - current).ravel()))
-        history = history[-(ANDERSON_DEPTH + 1):]
-        nxt = lam.ravel()
-        if len(history) > 1:
-            dX = np.array([b[0] - a[0] for a, b in zip(history, history[1:])]).T
-            dF = np.array([b[1] - a[1] for a, b in zip(history, history[1:])]).T
-            gamma, *_ = np.linalg.lstsq(dF, history[-1][1], rcond=None)
-            nxt = history[-1][0] + history[-1][1] - (dX + dF) @ gamma
-        current = nxt.reshape(lam.shape)
-        level = Multiplier(law, level.r, current, level.scale)
+        if not final:  # the next, larger penalty about the updated multiplier
+            level = prox.level(scales[out.multiplier_updates + 1] * rate, lam)
+            current = lam
+        else:
+            previous = out.defect
+            history.append((current.ravel().copy(), (lam - current).ravel()))
+            history = history[-(ANDERSON_DEPTH + 1):]
+            nxt = lam.ravel()
+            if len(history) > 1:
+                dX = np.array([b[0] - a[0] for a, b in zip(history, history[1:])]).T
+                dF = np.array([b[1] - a[1] for a, b in zip(history, history[1:])]).T
+                gamma, *_ = np.linalg.lstsq(dF, history[-1][1], rcond=None)
+                nxt = history[-1][0] + history[-1][1] - (dX + dF) @ gamma
+            current = nxt.reshape(lam.shape)
+            level = Multiplier(law, level.r, current, level.scale)
         # start from the velocity compatible with d, unless the grid cannot match d (two walls fix the
         # integral of the gradient) and the previous velocity balances the new level better
-        compatible = prox.compatible_velocity(level, strain)
-        out.linear_solves += 1
-        if np.linalg.norm(prox.residual(compatible, level)) <= np.linalg.norm(prox.residual(x, level)):
-            x = compatible
+        if final or len(scales) == 1:  # (the penalty is fixed: one factorisation serves every update)
+            compatible = prox.compatible_velocity(level, strain)
+            out.linear_solves += 1
+            if np.linalg.norm(prox.residual(compatible, level)) <= np.linalg.norm(prox.residual(x, level)):
+                x = compatible
         x, sub = continuation(prox, [level], x, Newton(prox, linear, line_search), rtol, rtol,
                               max_iterations - rec.iterations - out.iterations, progress)
         _add(out, sub)
@@ -336,13 +380,43 @@ def solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear=None, 
         return _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line_search, progress)
 
 
+def dual_mesh_of(disc):
+    """The :class:`~rheoflow.solvers.dual_mesh.DualMesh` of ``disc``'s problem (built once, kept on
+    ``disc``), or None where it does not apply (1-D, cylindrical, stress or Robin sides)."""
+    from .dual_mesh import DualMesh, unsupported
+
+    if "_dual_mesh" not in disc.__dict__:
+        disc.__dict__["_dual_mesh"] = None if unsupported(disc.problem) else DualMesh(disc.problem)
+    return disc.__dict__["_dual_mesh"]
+
+
 def _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line_search, progress):
+    from .continuation import Record
+
+    op, fallback = dual_mesh_of(system.momentum), ""
+    if op is not None:  # 2-D: the convex discrete problem on the dual triangulation, from its own start
+        prox = ProximalSystem(op, law)
+        x, lam, d, rec = multiplier_polish(prox, law, x0, np.zeros((op.dim, op.n_elements)), rtol,
+                                           max_iterations, linear, line_search, progress, Record(),
+                                           scales=DUAL_SCALES)
+        rec.multiplier_iterations, rec.path_eps, rec.path_error = rec.iterations, 0.0, 0.0
+        if rec.converged:
+            # the solve fixes d to rtol of its largest value: smaller strain rates are zero to the
+            # tolerance (they are a stress within ~rtol of tau_y on a rigid triangle; on the heap they
+            # lie 1e-16 ... 1e-12 1/s, the flowing triangles' above 1e-5 1/s)
+            mag = np.linalg.norm(d, axis=0)
+            d = np.where(mag > rtol * mag.max(initial=0.0), d, 0.0)
+            rec.method = "multipliers"
+            return x, lam, d, rec
+        fallback = f"dual-mesh P1 multipliers: {rec.message}; "
+        max_iterations -= rec.iterations
     u, stress, strain, rec = path_following(system, law, x0, rtol, level_rtol, max_iterations, linear,
                                             line_search, progress)
     rec.method, rec.multiplier_updates, rec.defect, rec.multiplier_iterations = "path following", 0, None, 0
     if not rec.converged:
         return u, stress, strain, rec
-    x, lam, d, polish = multiplier_polish(system, law, u, stress, rtol, max_iterations, linear, line_search,
+    prox = ProximalSystem(FaceFluxes(system.momentum), law)
+    x, lam, d, polish = multiplier_polish(prox, law, u, stress, rtol, max_iterations, linear, line_search,
                                           progress, rec)
     rec.linear_solves += polish.linear_solves  # the work, whichever answer is kept
     rec.multiplier_updates, rec.defect = polish.multiplier_updates, polish.defect
@@ -352,24 +426,28 @@ def _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line
         rec.history += polish.history
         rec.method, rec.message, rec.floor_limited = "multipliers", polish.message, polish.floor_limited
         return x, lam, d, rec
-    rec.message = (f"exact limit by path following to eps = {rec.path_eps:.3g} 1/s (regularisation error "
-                   f"{rec.path_error:.1e}); {polish.message}")
+    rec.message = (f"{fallback}exact limit by path following to eps = {rec.path_eps:.3g} 1/s (regularisation "
+                   f"error {rec.path_error:.1e}); {polish.message}")
     return u, stress, strain, rec
 
 
 def exact_cell_fields(problem, disc, u, lam, strain) -> dict:
-    """Cell fields (FiPy order) of an exact solution: a cell is yielded where a face of it carries a
-    strain rate (``d != 0``), and only there has a shear rate (its Green-Gauss one) and the law's
-    stress; a rigid cell has shear rate exactly 0, infinite viscosity and the mean ``|lam|`` of its
-    faces as stress (one admissible stress, ``<= tau_y``: the rigid stress is not unique)."""
+    """Cell fields (FiPy order) of an exact solution: a cell is yielded where an element at it (a face of
+    the cell; a triangle at its node on the dual mesh) carries a strain rate (``d != 0``), and only there
+    has a shear rate (the FV cell's Green-Gauss one; the weighted mean ``|d|`` of its triangles) and the
+    law's stress; a rigid cell has shear rate exactly 0, infinite viscosity and the mean ``|lam|`` of its
+    elements as stress (one admissible stress, ``<= tau_y``: the rigid stress is not unique)."""
     from .results import cell_fields
 
     law = problem.rheology
-    incidence = abs(disc.D)
+    op = dual_mesh_of(disc)
+    if op is None or strain.shape[1] != op.n_elements:  # the FV answer (1-D, or the 2-D fallback)
+        op = FaceFluxes(disc)
+    incidence = op.incidence
     moving = incidence @ (np.linalg.norm(strain, axis=0) > 0).astype(float) > 0
-    rate = np.where(moving, disc.cell_shear_rate(u), 0.0)
+    rate = np.where(moving, op.cell_shear_rate(u, strain), 0.0)
     P = disc.cell_pressure
-    rigid_stress = (incidence @ np.linalg.norm(lam, axis=0)) / np.maximum(incidence @ np.ones(disc.n_faces), 1)
+    rigid_stress = (incidence @ np.linalg.norm(lam, axis=0)) / np.maximum(incidence @ np.ones(lam.shape[1]), 1)
     flowing_stress = law.yield_stress(P) + law.rate_viscosity(rate, P) * rate
     stress = np.where(moving, flowing_stress, np.minimum(rigid_stress, law.yield_stress(P)))
     fields = cell_fields(problem, disc.to_velocity(u), rate, P, shear_stress=stress)

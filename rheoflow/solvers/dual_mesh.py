@@ -1,0 +1,194 @@
+"""P1 elements on the dual triangulation of a 2-D Cartesian finite-volume grid: the discretisation of the
+exact yield-stress solve in 2-D (docs/numerics.md, "Exact yield stress"; docs/physics.md section 4a).
+
+The exact solve needs a discrete problem that is a convex minimisation, so that its minimiser has compact
+rigid zones; the finite-volume face gradient is not the gradient of a discrete energy (its tangential part
+averages two cells' Green-Gauss gradients) and its limit has none. Here the discrete problem is
+
+    minimise  E(u) = sum_T w_T [Phi(|g_T|, P_T) + tau_y(P_T) |g_T|] - sum_i f V_i u_i,
+
+``Phi(s, P) = int_0^s eta_rate(t, P) t dt`` the potential of the bounded viscous part, ``g_T`` the
+gradient of the piecewise-linear interpolant of the nodal values on triangle ``T``. The nodes are the FV
+cell centres (the unknowns: the cell-centred velocity the scene reads, in FiPy order) and the side face
+centres (and corners): on a wall they carry the wall velocity; on a free side where the pressure does not
+vanish (a symmetry plane) a side node is the mirror image of its cell's node, the same unknown, so that the
+half cell beside the side carries its tangential gradient and no normal one; a free surface (``P = 0`` on
+it) has no side nodes: the half cell under it carries no energy (there ``tau_y -> 0``, and with it the
+semismooth Newton iteration diverged at large penalties). The force is lumped on the nodes by cell volume
+(``f V_i``). In 1-D this is exactly the FV two-point scheme.
+
+Each rectangle of four neighbouring nodes is split both ways (lower-left/upper-right and
+lower-right/upper-left) and the two P1 energies are averaged: four "corner triangles" per rectangle,
+weight ``|rectangle|/4`` each, the gradient of the one at a corner taken from the two rectangle edges that
+meet there. No diagonal is preferred (a single split makes the discrete yield surface lean with it), and
+the stiffness is the 9-point stencil of the FV Jacobian. The pressure of all four is the rectangle
+centre's (midpoint rule).
+
+The stationarity condition is ``R(u) = -G^T (w lam) + f V = 0`` with ``lam_T`` the stress vector of
+triangle ``T`` (the law's: ``(tau_y + eta_rate |g|) g/|g|``, or ``|lam| <= tau_y`` where ``g = 0``):
+the same ``R = divergence(lam) + force`` form as the FV balance, so :class:`rheoflow.solvers.exact.
+ProximalSystem` drives either discretisation.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from ..problem import Cartesian
+
+_TINY = 1e-300
+_SIDES = (("y_min", "y_max"), ("z_min", "z_max"))
+
+
+def _unloaded(problem, k, at, axes) -> bool:
+    """True if the pressure vanishes on the side ``axes[k] = at`` (a free surface)."""
+    other = axes[1 - k].centres
+    side = {axes[k].name: np.full_like(other, at), axes[1 - k].name: other}
+    return bool(np.all(np.asarray(problem.pressure(side), float) <= 0.0))
+
+
+def unsupported(problem) -> str | None:
+    """Why this discretisation cannot take ``problem`` (None if it can): 2-D Cartesian, each side a wall
+    or a free side."""
+    if problem.dimension != 2 or not isinstance(problem.coordinates, Cartesian):
+        return "it is for 2-D Cartesian problems"
+    names = [a.name for a in problem.axes]
+    for k, axis in enumerate(names):
+        for end in ("min", "max"):
+            bc = problem.velocity.boundaries[f"{axis}_{end}"]
+            if bc.kind not in ("dirichlet", "neumann"):
+                return f"boundary {axis}_{end} is {bc.kind} (walls and free sides only)"
+    return None
+
+
+class DualMesh:
+    """The P1 operators (see the module docstring) of ``problem``'s velocity; the interface
+    :class:`rheoflow.solvers.exact.ProximalSystem` uses: ``pressure``, ``weights`` (per triangle),
+    ``gradient``, ``divergence``, ``balance``, ``jacobian``, ``floor``, ``g_wall``, ``n_cells``,
+    ``incidence`` (cell x triangle, 1 where the cell's node is a vertex)."""
+
+    def __init__(self, problem):
+        why = unsupported(problem)
+        if why:
+            raise ValueError(f"dual-mesh P1: {why}")
+        spec = problem.velocity
+        ay, az = problem.axes
+        ny, nz = ay.cells, az.cells
+        self.n_cells = ny * nz
+        self.dim = 2
+        coords, ids, values = [], [], []
+        for k, axis in enumerate((ay, az)):  # node coordinates of each direction, side nodes included
+            x, index = [axis.faces[0], *axis.centres, axis.faces[-1]], [-1, *range(axis.cells), -1]
+            for at, end, cell in ((0, "min", 0), (-1, "max", axis.cells - 1)):
+                bc = spec.boundaries[f"{axis.name}_{end}"]
+                if bc.kind == "dirichlet":
+                    continue  # a wall node: known (-1)
+                if _unloaded(problem, k, axis.faces[at], (ay, az)):
+                    x.pop(at)  # a free surface: no node (the half cell beside it carries no energy)
+                    index.pop(at)
+                else:
+                    index[at] = cell  # a symmetry plane: the mirror image of the last cell's node
+            coords.append(np.array(x))
+            ids.append(np.array(index))
+        Y, Z = np.meshgrid(*coords, indexing="ij")
+        iy, iz = np.meshgrid(*ids, indexing="ij")
+        node = np.where((iy >= 0) & (iz >= 0), iy + iz * ny, -1)  # FiPy order: y fastest
+        # wall values at the wall nodes: each wall side's value, averaged where two walls meet
+        value, count = np.zeros(Y.shape), np.zeros(Y.shape)
+        point = {ay.name: Y, az.name: Z}
+        for k, axis in enumerate((ay, az)):
+            for end, at in (("min", 0), ("max", -1)):
+                bc = spec.boundaries[f"{axis.name}_{end}"]
+                if bc.kind != "dirichlet":
+                    continue
+                on = np.zeros(Y.shape, bool)
+                if k == 0:
+                    on[at, :] = True
+                else:
+                    on[:, at] = True
+                v = bc.evaluate(bc.value, {n: c[on] for n, c in point.items()}, int(on.sum()))
+                value[on] += v
+                count[on] += 1
+        value = np.where(count > 0, value / np.maximum(count, 1), 0.0)
+
+        # corner triangles: per rectangle (a, b), the corner node, its y-neighbour, its z-neighbour
+        A, B = np.meshgrid(np.arange(Y.shape[0] - 1), np.arange(Y.shape[1] - 1), indexing="ij")
+        A, B = A.ravel(), B.ravel()
+        hy = coords[0][A + 1] - coords[0][A]
+        hz = coords[1][B + 1] - coords[1][B]
+
+        centre = {ay.name: 0.5 * (coords[0][A] + coords[0][A + 1]),
+                  az.name: 0.5 * (coords[1][B] + coords[1][B + 1])}
+        P = np.asarray(problem.pressure(centre), float) * np.ones(len(A))
+        tri_nodes, tri_b, tri_w, tri_P = [], [], [], []
+        for da, db in ((0, 0), (1, 0), (0, 1), (1, 1)):
+            sy, sz = 1 - 2 * da, 1 - 2 * db  # +1 if the neighbour lies at larger y (z)
+            ca, cb = A + da, B + db
+            corners = (ca, cb), (ca + sy, cb), (ca, cb + sz)
+            tri_nodes.append(np.stack([np.ravel_multi_index(c, Y.shape) for c in corners], axis=1))
+            b = np.zeros((len(A), 3, 2))
+            b[:, 0, 0], b[:, 1, 0] = -sy / hy, sy / hy
+            b[:, 0, 1], b[:, 2, 1] = -sz / hz, sz / hz
+            tri_b.append(b)
+            tri_w.append(hy * hz / 4)
+            tri_P.append(P)
+        flat = np.concatenate(tri_nodes)  # (m, 3) indices into the node grid
+        self.b = np.concatenate(tri_b)  # (m, 3, 2): g_T = sum_a b[T, a] u_a
+        self.weights = np.concatenate(tri_w)
+        self.pressure = np.concatenate(tri_P)
+        m = len(self.weights)
+        self.n_elements = m
+        self.nodes = node.ravel()[flat]  # unknown index, -1 on a wall node
+        wall_u = value.ravel()[flat]
+        self.g_wall = np.einsum("eak,ea->ke", self.b, np.where(self.nodes < 0, wall_u, 0.0))
+        known = self.nodes >= 0
+        rows = np.concatenate([np.nonzero(known)[0] + k * m for k in range(2)])
+        cols = np.concatenate([self.nodes[known]] * 2)
+        vals = np.concatenate([self.b[..., k][known] for k in range(2)])
+        self.G = sp.csr_matrix((vals, (rows, cols)), shape=(2 * m, self.n_cells))
+        self.Gt = self.G.T.tocsr()
+        self.force = np.broadcast_to(np.asarray(problem.body_force, float) * np.outer(
+            ay.widths, az.widths).ravel(order="F"), (self.n_cells,)).copy()
+        e = np.nonzero(known)[0]
+        self.incidence = sp.csr_matrix((np.ones(len(e)), (self.nodes[known], e)), shape=(self.n_cells, m))
+        # the stiffness pattern: per triangle the 3 x 3 block of its known nodes, summed into CSC
+        pair = known[:, :, None] & known[:, None, :]
+        r = np.broadcast_to(self.nodes[:, :, None], (m, 3, 3))[pair]
+        c = np.broadcast_to(self.nodes[:, None, :], (m, 3, 3))[pair]
+        keys, self._slot = np.unique(c.astype(np.int64) * self.n_cells + r, return_inverse=True)
+        self._pair = pair
+        self._indices = (keys % self.n_cells).astype(np.int32)
+        self._indptr = np.concatenate([[0], np.cumsum(np.bincount(keys // self.n_cells,
+                                                                  minlength=self.n_cells))]).astype(np.int32)
+
+    # -- the interface of ProximalSystem ------------------------------------------------------------
+
+    def gradient(self, u):
+        return (self.G @ u).reshape(2, self.n_elements) + self.g_wall
+
+    def divergence(self, lam):
+        """``-G^T (w lam)``: the nodal balance of the triangle stresses (no force)."""
+        return -(self.Gt @ (self.weights * lam).ravel())
+
+    def balance(self, u, lam):
+        return self.divergence(lam) + self.force
+
+    def jacobian(self, r, iso, aniso, unit):
+        """``d balance / d u`` for ``d lam/d g = r (iso I + aniso unit unit^T)`` per triangle."""
+        bu = np.einsum("eak,ke->ea", self.b, unit)
+        local = np.einsum("eak,ebk->eab", self.b, self.b) * iso[:, None, None] \
+            + bu[:, :, None] * bu[:, None, :] * aniso[:, None, None]
+        local *= -(self.weights * r)[:, None, None]
+        data = np.bincount(self._slot, weights=local[self._pair], minlength=len(self._indices))
+        return sp.csc_matrix((data, self._indices, self._indptr), shape=(self.n_cells, self.n_cells))
+
+    def floor(self, u, r) -> float:
+        """|R|_2 that round-off alone can produce: each gradient carries ``eps_mach`` times its
+        differences' terms."""
+        spread = (abs(self.G) @ np.abs(u)).reshape(2, -1) + np.abs(self.g_wall)
+        return float(np.finfo(float).eps * np.linalg.norm(abs(self.Gt) @ (self.weights * r * spread).ravel()))
+
+    def cell_shear_rate(self, u, strain):
+        """Per cell, the weighted mean strain rate ``|d|`` of the triangles at its node."""
+        w = self.incidence @ self.weights
+        return (self.incidence @ (self.weights * np.linalg.norm(strain, axis=0))) / np.maximum(w, _TINY)
