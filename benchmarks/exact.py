@@ -8,8 +8,8 @@ Scenes (200 cells): the Bingham film with a plug (tau_y = 20 Pa, physics.md 5a) 
 wall time (best of ``--repeat``) against the relative L2 error to the closed-form profile (which includes
 the grid's own error, the floor every curve reaches). Writes ``exact_<scene>.csv`` and ``.png`` (error vs
 time, both axes log) under ``--out``. ``--heap`` adds the paper's heap (72 x 80): the error of Q* of
-each regularised solve against the exact limit on the same grid (the exact point at its own
-regularisation-error estimate). Absolute times drift on a shared machine; compare within one run.
+each solve against the grid-converged Q* = 19.02 (the exact solve on the dual-mesh P1 problem, regularised
+Newton on the FV one), and the h_max/W grid study of the exact solve (18 x 20 ... 144 x 160). Absolute times drift on a shared machine; compare within one run.
 """
 from __future__ import annotations
 
@@ -82,11 +82,11 @@ def figure(name, rows, out):
     ex = [r for r in rows if r["eps"] == 0]
     ax.loglog([r["time_s"] for r in ex], [r["l2_error"] for r in ex], "s", color="C3", ms=8, label="exact (kind: none)")
     ax.set_xlabel("wall time [s]")
-    ax.set_ylabel("relative error of Q* vs the exact limit [-]" if name == "heap" else
+    ax.set_ylabel("relative error of Q* vs grid-converged [-]" if name == "heap" else
                   "relative L2 error of u vs closed form [-]")
     ax.set_title({"bingham_film": "Bingham film with plug, 200 cells",
                   "incline_near_yield": "mu(I) incline at 20.91 deg, 200 cells",
-                  "heap": "heap (Jop et al. Fig. 3), 72 x 80; exact at its error estimate"}[name], fontsize=10)
+                  "heap": "heap (Jop et al. Fig. 3), 72 x 80; Q* vs grid-converged 19.02"}[name], fontsize=10)
     from matplotlib.ticker import NullFormatter
 
     ax.xaxis.set_minor_formatter(NullFormatter())  # log-axis minor labels collide
@@ -97,17 +97,22 @@ def figure(name, rows, out):
     plt.close(fig)
 
 
+Q_REFERENCE = 19.02
+"""Grid-converged Q* of the heap (docs/heap.md, "Grid convergence of Q*": Richardson limit of two FV grid
+families to 576 x 640, 19.02 +- 0.01): the errors below are against it, so they include each scheme's
+discretisation error (P1 on the dual mesh for the exact solve, FV for regularised Newton)."""
+
+
 def heap_rows(repeat, cells=(72, 80)):
-    """The paper's heap: Q* and h_max/W of regularised Newton at each eps against the exact limit on the
-    same grid (the regularisation's own error; the grid's is the same for all), and the wall times."""
+    """The paper's heap: Q* and h_max/W of the exact solve and of regularised Newton at each eps, their
+    error against the grid-converged Q* and their wall times."""
     path = Path(__file__).resolve().parents[1] / "configs" / "heap" / "jop2006_fig3.yaml"
     load = rheoflow.config.load_config
     grid = f"solver.cells=[{cells[0]}, {cells[1]}]"
     t_ex, ex = best_run(load(path, ["rheology.regularization.kind=none", grid]), repeat)
-    q_ex = ex.diagnostics["Q_star"]
     rows = [{"method": "exact", "eps": 0.0, "time_s": t_ex, "linear_solves": ex.attrs["linear_solves"],
-             "converged": ex.converged, "Q_star": q_ex, "h_over_W": ex.diagnostics["h_over_W"],
-             "l2_error": ex.attrs["path_regularization_error"]}]  # its own error estimate
+             "converged": ex.converged, "Q_star": ex.diagnostics["Q_star"], "h_over_W": ex.diagnostics["h_over_W"],
+             "l2_error": abs(ex.diagnostics["Q_star"] / Q_REFERENCE - 1)}]
     for eps in EPS:
         sets = [f"rheology.regularization.scale={eps}", grid, "solver.rtol=1e-10",
                 "solver.continuation=[1e-1, 1e-3, 1e-5, 1e-7, 1e-9]"]
@@ -115,8 +120,29 @@ def heap_rows(repeat, cells=(72, 80)):
         rows.append({"method": f"regularised eps={eps:g}", "eps": eps, "time_s": t,
                      "linear_solves": r.attrs["linear_solves"], "converged": r.converged,
                      "Q_star": r.diagnostics["Q_star"], "h_over_W": r.diagnostics["h_over_W"],
-                     "l2_error": abs(r.diagnostics["Q_star"] / q_ex - 1)})
+                     "l2_error": abs(r.diagnostics["Q_star"] / Q_REFERENCE - 1)})
+    shipped = load(path, [grid])  # the shipped regularised config, the issue's cost reference
+    t, r = best_run(shipped, repeat)
+    rows.append({"method": "regularised (shipped)", "eps": float("nan"),  # eps 1e-6, not in the figure
+                 "time_s": t, "linear_solves": r.attrs["linear_solves"],
+                 "converged": r.converged, "Q_star": r.diagnostics["Q_star"], "h_over_W": r.diagnostics["h_over_W"],
+                 "l2_error": abs(r.diagnostics["Q_star"] / Q_REFERENCE - 1)})
     return rows
+
+
+def heap_study(grids=((18, 20), (36, 40), (72, 80), (144, 160))):
+    """h_max/W (strain-rate support) and Q* of the exact solve under grid refinement, beside the
+    regularised (shipped config) values on the same grids."""
+    path = Path(__file__).resolve().parents[1] / "configs" / "heap" / "jop2006_fig3.yaml"
+    load = rheoflow.config.load_config
+    print(f"{'grid':>10} {'exact h/W':>10} {'exact Q*':>10} {'t exact':>8} {'reg h/W':>8} {'reg Q*':>9} {'t reg':>7}")
+    for cells in grids:
+        grid = f"solver.cells=[{cells[0]}, {cells[1]}]"
+        t_ex, ex = best_run(load(path, ["rheology.regularization.kind=none", grid, "solver.max_iterations=1000"]), 1)
+        t_re, re = best_run(load(path, [grid]), 1)
+        print(f"{cells[0]:>4} x {cells[1]:<3} {ex.diagnostics['h_over_W']:10.4f} {ex.diagnostics['Q_star']:10.4f} "
+              f"{t_ex:8.2f} {re.diagnostics['h_over_W']:8.4f} {re.diagnostics['Q_star']:9.4f} {t_re:7.2f}  "
+              f"({ex.attrs['exact_method']}, {ex.attrs['multiplier_updates']} updates, {ex.iterations} Newton)")
 
 
 def main():
@@ -130,6 +156,7 @@ def main():
     tables = {name: measure(name, args.repeat) for name in SCENES}
     if args.heap:
         tables["heap"] = heap_rows(args.repeat)
+        heap_study()
     for name, rows in tables.items():
         with open(args.out / f"exact_{name}.csv", "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=list(rows[0]))

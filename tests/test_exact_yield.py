@@ -183,24 +183,40 @@ def test_heap_just_above_the_yield_angle_is_exactly_static():
     assert np.all(r.u == 0.0) and np.all(r.fields["shear_rate"] == 0.0) and r.diagnostics["Q_star"] == 0.0
 
 
-def test_heap_exact_limit_agrees_with_regularised_flow_to_the_creep():
-    exact = heap_exact((18, 20))
-    assert exact.converged and exact.attrs["exact_method"] == "path following"
-    assert exact.attrs["path_regularization_error"] < 1e-8
+def test_flowing_heap_is_solved_exactly_with_compact_rigid_zones():
+    # the dual-mesh P1 problem is a convex minimisation: its multipliers converge on a flowing heap
+    exact = heap_exact((36, 40))
+    assert exact.converged and exact.attrs["exact_method"] == "multipliers"
+    rate, yielded = exact.fields["shear_rate"], exact.fields["yielded"].astype(bool)
+    assert yielded.any() and (~yielded).any()
+    assert np.all(rate[~yielded] == 0.0) and np.all(np.isinf(exact.fields["viscosity"][~yielded]))
+    for column in yielded:  # compact: per column one yielded layer from the free surface down
+        k = np.flatnonzero(column)
+        assert len(k) == 0 or (k[-1] == len(column) - 1 and np.all(np.diff(k) == 1))
     from pathlib import Path
 
-    reg = rheoflow.run(Path(__file__).resolve().parents[1] / HEAP,
-                       ["solver.cells=[18, 20]", "rheology.regularization.scale=1e-9"])
-    # Q moves by O(eps): at eps = 1e-9 sqrt(g/d) the regularised answer is the exact limit to ~1e-8
-    assert exact.diagnostics["Q_star"] == pytest.approx(reg.diagnostics["Q_star"], rel=1e-6)
+    reg = rheoflow.run(Path(__file__).resolve().parents[1] / HEAP, ["solver.cells=[36, 40]"])
+    dz = exact.diagnostics["domain_depth"] / 40
+    # the regularised stress criterion (eps 1e-6) reads the yield surface 2-3 cells deeper (its tail;
+    # docs/heap.md): the two agree to that, and the difference halves per refinement (measured there)
+    gap = reg.diagnostics["flowing_thickness_max"] - exact.diagnostics["flowing_thickness_max"]
+    assert 0 <= gap <= 3 * dz
 
 
-def test_heap_flowing_thickness_of_the_exact_limit_converges_at_first_order():
-    h = [heap_exact(cells).diagnostics["h_over_W"] for cells in ((18, 20), (36, 40), (72, 80))]
-    d1, d2 = h[0] - h[1], h[1] - h[2]
+def test_heap_exact_q_star_converges_at_second_order_and_h_to_the_cell():
+    runs = [heap_exact(cells) for cells in ((18, 20), (36, 40), (72, 80))]
+    assert all(r.attrs["exact_method"] == "multipliers" for r in runs)
+    q = [r.diagnostics["Q_star"] for r in runs]
+    d1, d2 = q[0] - q[1], q[1] - q[2]
     assert d1 > d2 > 0
     order = math.log2(d1 / d2)
-    assert 0.7 < order < 1.5, (h, order)
+    assert order > 1.8, (q, order)  # measured 2.8 (docs/heap.md): the FV scheme's is 0.75-1
+    # against the grid-converged Q* = 19.02 +- 0.01 of the FV scheme (docs/heap.md, "Grid convergence of
+    # Q*"), the paper grid is 0.2 % off, the FV scheme's 3.4 %
+    assert abs(q[2] / 19.02 - 1) < 0.005
+    h = [r.diagnostics["h_over_W"] for r in runs]
+    for n, (coarse, fine) in zip((20, 40), zip(h, h[1:])):  # the support is exact to the cell
+        assert abs(coarse - fine) <= 1.0 / n + 1e-12, h
 
 
 @pytest.mark.parametrize("model", ["drucker_prager", "herschel_bulkley"])

@@ -147,12 +147,17 @@ def test_picard_runs_are_estimated_too():
 
 @pytest.mark.parametrize("theta, scale", [(22.6, 1e-3), (22.6, 1e-4)])
 def test_heap_estimate_within_factor_3_of_the_exact_solve(theta, scale):
-    """Against the regularisation-free solve (regularization.kind: none) on the same grid."""
+    """Against the vanishing-regularisation limit of the same (FV) discrete problem on the same grid: eps =
+    1e-10 sqrt(g/d), within ~1e-8 of it. (The exact solve, regularization.kind: none, solves the 2-D heap
+    on the dual-mesh P1 problem, whose discretisation error is not the regularisation's.)"""
     base = ["solver.cells=[16, 20]", "geometry.depth=0.07526", f"geometry.theta_deg={theta}"]
     cfg = "configs/heap/jop2006_fig3.yaml"
     regularised = rheoflow.run(cfg, base + [f"rheology.regularization.scale={scale}"])
-    exact = rheoflow.run(cfg, base + ["rheology.regularization.kind=none"])
-    assert exact.converged and "regularization_error" not in exact.diagnostics and exact.warnings == []
+    exact = rheoflow.run(cfg, base + ["rheology.regularization.scale=1e-10", "solver.rtol=1e-10",
+                                      "solver.continuation=[1e-1, 1e-3, 1e-5, 1e-7, 1e-9]"])
+    assert exact.converged
+    free = rheoflow.run(cfg, base + ["rheology.regularization.kind=none"])
+    assert free.converged and "regularization_error" not in free.diagnostics and free.warnings == []
     true = abs(regularised.diagnostics["flow_rate"] / exact.diagnostics["flow_rate"] - 1)
     estimate = regularised.diagnostics["regularization_error"]
     assert true > 1e-3 and 1 / 3 < estimate / true < 3, (estimate, true)

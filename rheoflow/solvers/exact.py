@@ -27,11 +27,19 @@ Augmented Lagrangian and Operator-Splitting Methods, SIAM 1989, ALG1) alternates
    :mod:`rheoflow.solvers.newton`, from the velocity whose gradient best matches the last ``d``;
 2. ``lam_{k+1} = Pi(lam_k + r g(u))``, ``d = (q - lam_{k+1})/r``, mixed by Anderson acceleration.
 
-Converged when the Newton residual and the compatibility defect ``|A r (g - d)|`` (zero exactly at the
+Converged when the Newton residual and the compatibility defect ``|w r (g - d)|`` (zero exactly at the
 solution), both relative to ``|R(u=0)|`` (the driving forces), are below ``rtol``. On the 1-D scenes the
-stress is unique and one or a few updates suffice. On the 2-D heap the defect stalls near the yield
-surface (docs/numerics.md records what was tried); there the answer is the path-following limit, whose
-regularisation error is below ``rtol`` and whose rigid faces are those whose strain rate scales with eps.
+stress is unique and one or a few updates suffice.
+
+In 2-D the FV face gradient is not the gradient of a discrete energy and its limit has no compact rigid
+zone (docs/numerics.md); there (:func:`dual_mesh_of`) the problem is discretised instead by P1 elements
+on the dual triangulation (:mod:`rheoflow.solvers.dual_mesh`), a convex minimisation, and solved by the
+same steps from rest without path following: the penalty's scale falls 1e-2, 1e-4, ..., 1e-9 sqrt(g/d),
+one update each (each level a Huber regularisation about the last multiplier), then updates at the last
+until the defect is below ``rtol`` or the velocity has settled to ``rtol`` with the yielded set fixed
+(the defect left is then the non-unique stress of rigid zones). Where that fails the FV path following
+below is the answer (``method = "path following"``): regularised Newton to the vanishing-regularisation
+limit, whose rigid faces are those whose strain rate scales with eps.
 """
 from __future__ import annotations
 
@@ -58,8 +66,8 @@ DUAL_SCALES = (1e-2, 1e-4, 1e-6, 1e-8, 1e-9)
 then updates at the last. Below 1e-9 the penalty's round-off (``r |g|`` beside ``tau_y``) shows in u."""
 DEFECT_FLOOR = 1e-9
 """A defect that stops halving beneath this (relative) is at its round-off floor: accepted, and said."""
-MAX_UPDATES = int(__import__('os').environ.get('RF_MAXUP', 10))  # multiplier updates at most (they converge in 1-5 where they converge at all)
-ANDERSON_DEPTH = int(__import__('os').environ.get('RF_AD', 5))
+MAX_UPDATES = 10  # multiplier updates at most (they converge in 1-5 where they converge at all)
+ANDERSON_DEPTH = 5
 
 
 def check_exact(problem) -> None:
@@ -294,6 +302,13 @@ def path_following(system, law, x0, rtol, level_rtol, max_iterations, linear, li
     return x, stress, np.where(rigid, 0.0, g), rec
 
 
+def _support(strain, rtol):
+    """The triangles or faces that yield: strain rate above ``rtol`` of the largest (the solve fixes ``d``
+    to that tolerance; below it ``d`` is zero to the tolerance, a stress within ~rtol of tau_y)."""
+    mag = np.linalg.norm(strain, axis=0)
+    return mag > rtol * mag.max(initial=0.0)
+
+
 def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_search, progress, rec,
                       scales=(PENALTY_SCALE,)):
     """Multiplier updates on ``prox`` (a :class:`ProximalSystem`) from ``x`` and the multiplier ``stress``
@@ -316,10 +331,18 @@ def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_s
     out.defect = defect / ref
     history = []  # Anderson mixing of the multiplier updates (Walker & Ni 2011), at the last penalty
     current = level.lam
-    previous = math.inf
+    previous, settled, out.settled = math.inf, None, False
     while out.converged and (out.defect > rtol or not out.multiplier_updates):  # one update at least:
         # the d-compatible restart makes rigid zones exactly rigid
         final = out.multiplier_updates >= len(scales) - 1  # at the last penalty
+        support = _support(strain, rtol)
+        if final and settled is not None and np.array_equal(support, settled[1]) and \
+                np.linalg.norm(x - settled[0]) <= rtol * np.linalg.norm(x):
+            out.settled = True  # velocity and yielded set fixed: the defect left is the rigid stress's
+            out.message = (f"velocity settled to rtol {rtol:g} and yielded set fixed over the last update "
+                           f"(compatibility defect {out.defect:.2e}: the stress of rigid zones, not unique)")
+            break
+        settled = (x.copy(), support) if final else None
         if final and out.defect <= DEFECT_FLOOR and out.defect > 0.5 * previous:
             out.floor_limited = True
             out.message = (f"compatibility defect {out.defect:.2e} stalled at its round-off floor, above rtol "
@@ -404,8 +427,7 @@ def _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line
             # the solve fixes d to rtol of its largest value: smaller strain rates are zero to the
             # tolerance (they are a stress within ~rtol of tau_y on a rigid triangle; on the heap they
             # lie 1e-16 ... 1e-12 1/s, the flowing triangles' above 1e-5 1/s)
-            mag = np.linalg.norm(d, axis=0)
-            d = np.where(mag > rtol * mag.max(initial=0.0), d, 0.0)
+            d = np.where(_support(d, rtol), d, 0.0)
             rec.method = "multipliers"
             return x, lam, d, rec
         fallback = f"dual-mesh P1 multipliers: {rec.message}; "
