@@ -67,6 +67,8 @@ class DualMesh:
     ``gradient``, ``divergence``, ``balance``, ``jacobian``, ``floor``, ``g_wall``, ``n_cells``,
     ``incidence`` (cell x triangle, 1 where the cell's node is a vertex)."""
 
+    variational = True  # the balance is the gradient of the energy: a line search on it is sound
+
     def __init__(self, problem):
         why = unsupported(problem)
         if why:
@@ -156,7 +158,12 @@ class DualMesh:
         r = np.broadcast_to(self.nodes[:, :, None], (m, 3, 3))[pair]
         c = np.broadcast_to(self.nodes[:, None, :], (m, 3, 3))[pair]
         keys, self._slot = np.unique(c.astype(np.int64) * self.n_cells + r, return_inverse=True)
-        self._pair = pair
+        # J = sum_T c_T sum_kl C_kl,T b_ak b_bl: per (k, l) a fixed map from triangles to the CSC data
+        e, a, b_ = np.nonzero(pair)
+        self._maps = []
+        for k, l in ((0, 0), (1, 1), (0, 1)):
+            v = self.b[e, a, k] * self.b[e, b_, l] + (self.b[e, a, l] * self.b[e, b_, k] if k != l else 0)
+            self._maps.append(sp.csr_matrix((v, (self._slot, e)), shape=(len(keys), m)))
         self._indices = (keys % self.n_cells).astype(np.int32)
         self._indptr = np.concatenate([[0], np.cumsum(np.bincount(keys // self.n_cells,
                                                                   minlength=self.n_cells))]).astype(np.int32)
@@ -175,11 +182,10 @@ class DualMesh:
 
     def jacobian(self, r, iso, aniso, unit):
         """``d balance / d u`` for ``d lam/d g = r (iso I + aniso unit unit^T)`` per triangle."""
-        bu = np.einsum("eak,ke->ea", self.b, unit)
-        local = np.einsum("eak,ebk->eab", self.b, self.b) * iso[:, None, None] \
-            + bu[:, :, None] * bu[:, None, :] * aniso[:, None, None]
-        local *= -(self.weights * r)[:, None, None]
-        data = np.bincount(self._slot, weights=local[self._pair], minlength=len(self._indices))
+        c = -self.weights * r
+        ca = c * aniso  # the anisotropic part: sum_kl unit_k unit_l b_ak b_bl
+        data = self._maps[0] @ (c * iso + ca * unit[0] ** 2) + self._maps[1] @ (c * iso + ca * unit[1] ** 2) \
+            + self._maps[2] @ (ca * unit[0] * unit[1])
         return sp.csc_matrix((data, self._indices, self._indptr), shape=(self.n_cells, self.n_cells))
 
     def floor(self, u, r) -> float:

@@ -61,9 +61,11 @@ STALL = 0.7
 """Multiplier updates that shrink the defect by less than this factor have stalled."""
 PENALTY_SCALE = 1e-1
 """Strain-rate scale ``tau_y/r`` of the penalty, in units of sqrt(g/d)."""
-DUAL_SCALES = (1e-2, 1e-4, 1e-6, 1e-8, 1e-9)
+DUAL_SCALES = (1e-2, 3e-3, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)
 """The penalty's strain-rate scales on the dual mesh (2-D), in sqrt(g/d): one multiplier update each,
-then updates at the last. Below 1e-9 the penalty's round-off (``r |g|`` beside ``tau_y``) shows in u."""
+then updates at the last. Measured on the heap 72 x 80 (Newton iterations in all): 100-fold steps 69,
+tenfold 52, this 52 with the fewest at the first drops; starting at 1e-3 53. Below 1e-9 the penalty's
+round-off (``r |g|`` beside ``tau_y``) shows in u (1e-11: Q moves by 5e-6)."""
 DEFECT_FLOOR = 1e-9
 """A defect that stops halving beneath this (relative) is at its round-off floor: accepted, and said."""
 MAX_UPDATES = 10  # multiplier updates at most (they converge in 1-5 where they converge at all)
@@ -168,7 +170,16 @@ class ProximalSystem:
         return s
 
     def project(self, level, g):
-        """``(q, Pi(q), s, yielded)`` for ``q = lam + r g``."""
+        """``(q, Pi(q), s, yielded)`` for ``q = lam + r g`` (the last one kept: a Newton step asks for
+        the residual, the Jacobian and the energy at the same point)."""
+        last = getattr(self, "_last", None)
+        if last is not None and last[0] is level and np.array_equal(last[1], g):
+            return last[2]
+        out = self._project(level, g)
+        self._last = (level, g.copy(), out)
+        return out
+
+    def _project(self, level, g):
         q = level.lam + level.r * g
         mag = np.linalg.norm(q, axis=0)
         yielded = mag > self.tau_y
@@ -182,6 +193,23 @@ class ProximalSystem:
     def residual(self, u, level):
         _, lam, _, _ = self.project(level, self.op.gradient(u))
         return self.op.balance(u, lam)
+
+    def energy(self, u, level) -> float:
+        """The augmented Lagrangian minimised over ``d``, ``L(u) = sum w psi - force.u`` with
+        ``psi = Phi(s) + tau_y s + (|Pi(q)|^2 - |lam|^2)/(2 r)``, whose gradient is ``-residual`` (on an
+        operator whose balance is a gradient: :class:`~rheoflow.solvers.dual_mesh.DualMesh`).
+        ``Phi(s) = int_0^s eta_rate(t) t dt`` by 8-point Gauss-Legendre quadrature (the integrand is
+        smooth: exact for Bingham, 1e-12 for mu(I))."""
+        q, lam, s, yielded = self.project(level, self.op.gradient(u))
+        psi = (np.einsum("kf,kf->f", lam, lam) - np.einsum("kf,kf->f", level.lam, level.lam)) / (2 * level.r)
+        on = np.flatnonzero(yielded)
+        if len(on):
+            x, w = _GAUSS
+            t = 0.5 * s[on][None, :] * (x[:, None] + 1)
+            P = np.broadcast_to(self.op.pressure[on], t.shape)
+            phi = 0.5 * s[on] * (w[:, None] * self.law.rate_viscosity(t, P) * t).sum(axis=0)
+            psi[on] += phi + self.tau_y[on] * s[on]
+        return float(np.sum(self.op.weights * psi) - self.op.force @ u)
 
     def residual_and_jacobian(self, u, level):
         q, lam, s, yielded = self.project(level, self.op.gradient(u))
@@ -302,27 +330,80 @@ def path_following(system, law, x0, rtol, level_rtol, max_iterations, linear, li
     return x, stress, np.where(rigid, 0.0, g), rec
 
 
-def _support(strain, rtol):
-    """The triangles or faces that yield: strain rate above ``rtol`` of the largest (the solve fixes ``d``
-    to that tolerance; below it ``d`` is zero to the tolerance, a stress within ~rtol of tau_y)."""
+_GAUSS = np.polynomial.legendre.leggauss(8)
+
+
+class EnergyNewton:
+    """Semismooth Newton on a :class:`ProximalSystem` whose equation is the stationarity of a convex
+    energy (:meth:`ProximalSystem.energy`; the dual mesh): the iteration of
+    :func:`~rheoflow.solvers.continuation.continuation` (``start``, ``step``), with an Armijo
+    backtracking line search on the energy instead of the residual norm. A residual-norm search stalls
+    there for tens of damped steps while the yielded set forms (heap 72 x 80, penalty 1e-4 sqrt(g/d): 84
+    iterations, 70 of them at |R| ~ 2); on the convex energy the Newton direction is a descent direction
+    and full steps are mostly taken. Near the solution, where energy differences drown in round-off, a
+    step that lowers the residual norm is taken instead."""
+
+    unit = "Newton iterations"
+    stall_reduction = 0.5
+
+    def __init__(self, prox, linear):
+        from .linear import SuperLU
+
+        self.prox, self.linear = prox, linear or SuperLU()
+
+    def start(self, x, level) -> float:
+        self.R, self.J = self.prox.residual_and_jacobian(x, level)
+        self.E = self.prox.energy(x, level)
+        return float(np.linalg.norm(self.R))
+
+    def step(self, x, level):
+        dx = self.linear.solve(self.J, -self.R)
+        slope = -float(self.R @ dx)  # dE/dalpha at 0 (< 0: -R is the gradient of E)
+        r0, alpha = float(np.linalg.norm(self.R)), 1.0
+        noise = 1e-12 * (abs(self.E) + float(np.abs(self.prox.op.force) @ np.abs(x)))
+        while True:
+            trial = x + alpha * dx
+            E = self.prox.energy(trial, level)
+            if E <= self.E + 1e-4 * alpha * slope or alpha < 1e-8:
+                break
+            if abs(alpha * slope) < noise and np.linalg.norm(self.prox.residual(trial, level)) < r0:
+                break  # the decrease is below the energy's round-off: judged by the residual
+            # the minimum of the quadratic through E(0), E'(0) and E(alpha), kept in [0.1, 0.5] alpha
+            curvature = E - self.E - alpha * slope
+            alpha = min(max(-slope * alpha**2 / (2 * curvature), 0.1 * alpha), 0.5 * alpha)
+        self.R, self.J = self.prox.residual_and_jacobian(trial, level)
+        self.E = self.prox.energy(trial, level)
+        return trial, float(np.linalg.norm(self.R)), 1
+
+
+def _support(strain, rtol, rate):
+    """The triangles or faces that yield: strain rate above ``rtol`` times the larger of the largest one
+    and the material's rate ``rate`` = sqrt(g/d). The solve fixes ``d`` to that tolerance: below it ``d``
+    is zero to the tolerance (a rigid triangle whose stress lies within ~rtol of tau_y; on the heap they
+    sit at 1e-16 ... 1e-11 1/s, the flowing triangles above 1e-5 1/s, a static heap's all below 1e-14)."""
     mag = np.linalg.norm(strain, axis=0)
-    return mag > rtol * mag.max(initial=0.0)
+    return mag > rtol * max(mag.max(initial=0.0), rate)
 
 
 def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_search, progress, rec,
-                      scales=(PENALTY_SCALE,)):
+                      scales=(PENALTY_SCALE,), level_rtol=None):
     """Multiplier updates on ``prox`` (a :class:`ProximalSystem`) from ``x`` and the multiplier ``stress``
     until the defect is below ``rtol``; the penalty's strain-rate scale runs through ``scales`` (in
     sqrt(g/d)), one update per scale, and stays at the last (the method of multipliers with increasing
-    penalty: the first levels are Huber regularisations of falling scale, each about its multiplier).
-    Returns ``(u, lam, d, record)`` (the record of the updates only)."""
+    penalty: the first levels are Huber regularisations of falling scale, each about its multiplier),
+    those before the last solved to ``level_rtol`` only. Returns ``(u, lam, d, record)`` (the record of the updates only)."""
     from .continuation import Record, continuation
     from .newton import Newton
 
     rate = law.material.shear_rate_scale
     level = prox.level(scales[0] * rate, stress)
+    variational = getattr(prox.op, "variational", False)  # its balance is an energy's gradient
+
+    def iteration(prox, linear, line_search):
+        return EnergyNewton(prox, linear) if variational and line_search else Newton(prox, linear, line_search)
+
     out = Record()
-    x, sub = continuation(prox, [level], x, Newton(prox, linear, line_search), rtol, rtol,
+    x, sub = continuation(prox, [level], x, iteration(prox, linear, line_search), rtol, rtol,
                           max_iterations - rec.iterations, progress)
     _add(out, sub)
     ref = prox.reference_norm(level)
@@ -335,7 +416,7 @@ def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_s
     while out.converged and (out.defect > rtol or not out.multiplier_updates):  # one update at least:
         # the d-compatible restart makes rigid zones exactly rigid
         final = out.multiplier_updates >= len(scales) - 1  # at the last penalty
-        support = _support(strain, rtol)
+        support = _support(strain, rtol, rate)
         if final and settled is not None and np.array_equal(support, settled[1]) and \
                 np.linalg.norm(x - settled[0]) <= rtol * np.linalg.norm(x):
             out.settled = True  # velocity and yielded set fixed: the defect left is the rigid stress's
@@ -348,8 +429,9 @@ def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_s
             out.message = (f"compatibility defect {out.defect:.2e} stalled at its round-off floor, above rtol "
                            f"{rtol:g}")
             break
+        stalled = final and not variational and out.defect > STALL * previous  # (FV: the tail, see above)
         if (out.multiplier_updates >= MAX_UPDATES + len(scales) - 1
-                or rec.iterations + out.iterations >= max_iterations or (final and out.defect > STALL * previous)):
+                or rec.iterations + out.iterations >= max_iterations or stalled):
             out.converged = False
             out.message = (f"multiplier updates stalled after {out.multiplier_updates} (compatibility defect "
                            f"{out.defect:.2e} above rtol {rtol:g})")
@@ -371,12 +453,14 @@ def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_s
             level = Multiplier(law, level.r, current, level.scale)
         # start from the velocity compatible with d, unless the grid cannot match d (two walls fix the
         # integral of the gradient) and the previous velocity balances the new level better
-        if final or len(scales) == 1:  # (the penalty is fixed: one factorisation serves every update)
+        if final or len(scales) == 1:  # at a fixed penalty (one factorisation serves every update); on
+            # the dual mesh's way down it costs more Newton steps than it saves (heap 72 x 80: 101 vs 93)
             compatible = prox.compatible_velocity(level, strain)
             out.linear_solves += 1
             if np.linalg.norm(prox.residual(compatible, level)) <= np.linalg.norm(prox.residual(x, level)):
                 x = compatible
-        x, sub = continuation(prox, [level], x, Newton(prox, linear, line_search), rtol, rtol,
+        tol = rtol if final or len(scales) == 1 else max(rtol, level_rtol)  # a way-point: loosely
+        x, sub = continuation(prox, [level], x, iteration(prox, linear, line_search), tol, tol,
                               max_iterations - rec.iterations - out.iterations, progress)
         _add(out, sub)
         out.multiplier_updates += 1
@@ -421,13 +505,13 @@ def _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line
         prox = ProximalSystem(op, law)
         x, lam, d, rec = multiplier_polish(prox, law, x0, np.zeros((op.dim, op.n_elements)), rtol,
                                            max_iterations, linear, line_search, progress, Record(),
-                                           scales=DUAL_SCALES)
+                                           scales=DUAL_SCALES, level_rtol=level_rtol)
         rec.multiplier_iterations, rec.path_eps, rec.path_error = rec.iterations, 0.0, 0.0
         if rec.converged:
-            # the solve fixes d to rtol of its largest value: smaller strain rates are zero to the
-            # tolerance (they are a stress within ~rtol of tau_y on a rigid triangle; on the heap they
-            # lie 1e-16 ... 1e-12 1/s, the flowing triangles' above 1e-5 1/s)
-            d = np.where(_support(d, rtol), d, 0.0)
+            yielded = _support(d, rtol, law.material.shear_rate_scale)
+            d = np.where(yielded, d, 0.0)
+            if not yielded.any():  # static: at rest exactly (the velocity of d = 0 and the walls)
+                x = prox.compatible_velocity(prox.level(DUAL_SCALES[-1] * law.material.shear_rate_scale), d)
             rec.method = "multipliers"
             return x, lam, d, rec
         fallback = f"dual-mesh P1 multipliers: {rec.message}; "
