@@ -1,5 +1,5 @@
 """P1 elements on the dual triangulation of a 2-D Cartesian finite-volume grid: the discretisation of the
-exact yield-stress solve in 2-D (docs/numerics.md, "Exact yield stress"; docs/physics.md section 4a).
+exact yield-stress solve in 2-D (docs/numerics.md, "Exact yield stress"; docs/physics.md section 4b).
 
 The exact solve needs a discrete problem that is a convex minimisation, so that its minimiser has compact
 rigid zones; the finite-volume face gradient is not the gradient of a discrete energy (its tangential part
