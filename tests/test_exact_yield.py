@@ -190,6 +190,7 @@ def test_flowing_heap_is_solved_exactly_with_compact_rigid_zones():
     rate, yielded = exact.fields["shear_rate"], exact.fields["yielded"].astype(bool)
     assert yielded.any() and (~yielded).any()
     assert np.all(rate[~yielded] == 0.0) and np.all(np.isinf(exact.fields["viscosity"][~yielded]))
+    assert np.all(exact.u[~yielded] == 0.0)  # the static zone on the walls is at rest exactly
     for column in yielded:  # compact: per column one yielded layer from the free surface down
         k = np.flatnonzero(column)
         assert len(k) == 0 or (k[-1] == len(column) - 1 and np.all(np.diff(k) == 1))

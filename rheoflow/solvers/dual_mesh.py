@@ -13,15 +13,16 @@ cell centres (the unknowns: the cell-centred velocity the scene reads, in FiPy o
 centres (and corners): on a wall they carry the wall velocity; on a free side where the pressure does not
 vanish (a symmetry plane) a side node is the mirror image of its cell's node, the same unknown, so that the
 half cell beside the side carries its tangential gradient and no normal one; a free surface (``P = 0`` on
-it) has no side nodes: the half cell under it carries no energy (there ``tau_y -> 0``, and with it the
-semismooth Newton iteration diverged at large penalties). The force is lumped on the nodes by cell volume
-(``f V_i``). In 1-D this is exactly the FV two-point scheme.
+it) has no side nodes: the half cell under it carries no energy. Measured on the heap (Q* at 18 x 20,
+36 x 40, 72 x 80): without surface nodes 19.805, 19.161, 19.062 (second order); with mirror nodes there
+16.239, 18.145, 18.790 (order 1.5, and 1.6x the Newton iterations; with a residual-norm line search the
+iteration diverged). The force is lumped on the nodes by cell volume (``f V_i``). In 1-D this is exactly
+the FV two-point scheme.
 
 Each rectangle of four neighbouring nodes is split both ways (lower-left/upper-right and
 lower-right/upper-left) and the two P1 energies are averaged: four "corner triangles" per rectangle,
 weight ``|rectangle|/4`` each, the gradient of the one at a corner taken from the two rectangle edges that
-meet there. No diagonal is preferred (a single split makes the discrete yield surface lean with it), and
-the stiffness is the 9-point stencil of the FV Jacobian. The pressure of all four is the rectangle
+meet there. No diagonal is preferred, and the stiffness has the 9-point stencil of the FV Jacobian. The pressure of all four is the rectangle
 centre's (midpoint rule).
 
 The stationarity condition is ``R(u) = -G^T (w lam) + f V = 0`` with ``lam_T`` the stress vector of
@@ -37,7 +38,6 @@ import scipy.sparse as sp
 from ..problem import Cartesian
 
 _TINY = 1e-300
-_SIDES = (("y_min", "y_max"), ("z_min", "z_max"))
 
 
 def _unloaded(problem, k, at, axes) -> bool:
@@ -78,7 +78,7 @@ class DualMesh:
         ny, nz = ay.cells, az.cells
         self.n_cells = ny * nz
         self.dim = 2
-        coords, ids, values = [], [], []
+        coords, ids = [], []
         for k, axis in enumerate((ay, az)):  # node coordinates of each direction, side nodes included
             x, index = [axis.faces[0], *axis.centres, axis.faces[-1]], [-1, *range(axis.cells), -1]
             for at, end, cell in ((0, "min", 0), (-1, "max", axis.cells - 1)):
@@ -142,6 +142,9 @@ class DualMesh:
         self.n_elements = m
         self.nodes = node.ravel()[flat]  # unknown index, -1 on a wall node
         wall_u = value.ravel()[flat]
+        # a vertex per unknown and per wall node (for the rigid zones' connectivity)
+        self._vertex = np.where(self.nodes >= 0, self.nodes, self.n_cells + flat)
+        self._vertex_value = np.concatenate([np.full(self.n_cells, np.nan), value.ravel()])
         self.g_wall = np.einsum("eak,ea->ke", self.b, np.where(self.nodes < 0, wall_u, 0.0))
         known = self.nodes >= 0
         rows = np.concatenate([np.nonzero(known)[0] + k * m for k in range(2)])
@@ -193,6 +196,34 @@ class DualMesh:
         differences' terms."""
         spread = (abs(self.G) @ np.abs(u)).reshape(2, -1) + np.abs(self.g_wall)
         return float(np.finfo(float).eps * np.linalg.norm(abs(self.Gt) @ (self.weights * r * spread).ravel()))
+
+    def rigid_velocity(self, u, strain):
+        """``u`` with each rigid zone at its one velocity: the nodes joined by triangles of zero strain
+        rate (``strain``) share a value in the exact discrete solution, which the iterative solve meets
+        to its tolerance only (heap: 1e-10 of the flow). A zone touching walls of one velocity takes it,
+        a free plug the mean of its nodes; a zone between walls of different velocities is left."""
+        from scipy.sparse.csgraph import connected_components
+
+        rigid = np.linalg.norm(strain, axis=0) == 0
+        v = self._vertex[rigid]
+        n = len(self._vertex_value)
+        edges = sp.csr_matrix((np.ones(2 * len(v)), (np.concatenate([v[:, 0], v[:, 0]]),
+                                                     np.concatenate([v[:, 1], v[:, 2]]))), shape=(n, n))
+        _, label = connected_components(edges, directed=False)
+        touched = np.zeros(n, bool)
+        touched[v.ravel()] = True
+        out = np.array(u, float)
+        cells = np.arange(self.n_cells)
+        for zone in np.unique(label[touched]):
+            members = np.flatnonzero((label == zone) & touched)
+            walls, free = members[members >= self.n_cells], members[members < self.n_cells]
+            if len(walls):
+                values = self._vertex_value[walls]
+                if np.ptp(values) <= 1e-12 * np.max(np.abs(values), initial=0.0):
+                    out[cells[free]] = values[0]
+            elif len(free):
+                out[free] = np.mean(out[free])
+        return out
 
     def cell_shear_rate(self, u, strain):
         """Per cell, the weighted mean strain rate ``|d|`` of the triangles at its node."""

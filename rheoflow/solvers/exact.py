@@ -34,10 +34,11 @@ stress is unique and one or a few updates suffice.
 In 2-D the FV face gradient is not the gradient of a discrete energy and its limit has no compact rigid
 zone (docs/numerics.md); there (:func:`dual_mesh_of`) the problem is discretised instead by P1 elements
 on the dual triangulation (:mod:`rheoflow.solvers.dual_mesh`), a convex minimisation, and solved by the
-same steps from rest without path following: the penalty's scale falls 1e-2, 1e-4, ..., 1e-9 sqrt(g/d),
-one update each (each level a Huber regularisation about the last multiplier), then updates at the last
-until the defect is below ``rtol`` or the velocity has settled to ``rtol`` with the yielded set fixed
-(the defect left is then the non-unique stress of rigid zones). Where that fails the FV path following
+same steps from rest without path following: the penalty's scale runs down :data:`DUAL_SCALES`
+(1e-2 ... 1e-9 sqrt(g/d)), one update each (each level a Huber regularisation about the last
+multiplier), then updates at the last until the defect is below ``rtol`` or the velocity has settled to
+``rtol`` with the yielded set fixed (the defect left is then the non-unique stress of rigid zones); the
+u-steps by :class:`EnergyNewton`, whose line search is on the convex energy. Where that fails the FV path following
 below is the answer (``method = "path following"``): regularised Newton to the vanishing-regularisation
 limit, whose rigid faces are those whose strain rate scales with eps.
 """
@@ -337,7 +338,8 @@ class EnergyNewton:
     """Semismooth Newton on a :class:`ProximalSystem` whose equation is the stationarity of a convex
     energy (:meth:`ProximalSystem.energy`; the dual mesh): the iteration of
     :func:`~rheoflow.solvers.continuation.continuation` (``start``, ``step``), with an Armijo
-    backtracking line search on the energy instead of the residual norm. A residual-norm search stalls
+    line search on the energy instead of the residual norm (backtracking to the minimum of the
+    quadratic through E(0), E'(0) and the rejected E(alpha)). A residual-norm search stalls
     there for tens of damped steps while the yielded set forms (heap 72 x 80, penalty 1e-4 sqrt(g/d): 84
     iterations, 70 of them at |R| ~ 2); on the convex energy the Newton direction is a descent direction
     and full steps are mostly taken. Near the solution, where energy differences drown in round-off, a
@@ -510,8 +512,7 @@ def _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line
         if rec.converged:
             yielded = _support(d, rtol, law.material.shear_rate_scale)
             d = np.where(yielded, d, 0.0)
-            if not yielded.any():  # static: at rest exactly (the velocity of d = 0 and the walls)
-                x = prox.compatible_velocity(prox.level(DUAL_SCALES[-1] * law.material.shear_rate_scale), d)
+            x = op.rigid_velocity(x, d)  # rigid zones at their one velocity (a static heap: u = 0)
             rec.method = "multipliers"
             return x, lam, d, rec
         fallback = f"dual-mesh P1 multipliers: {rec.message}; "
