@@ -509,6 +509,7 @@ def _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line
                                            max_iterations, linear, line_search, progress, Record(),
                                            scales=DUAL_SCALES, level_rtol=level_rtol)
         rec.multiplier_iterations, rec.path_eps, rec.path_error = rec.iterations, 0.0, 0.0
+        rec.penalty_scale = DUAL_SCALES[-1]  # the last penalty's, in sqrt(g/d)
         if rec.converged:
             yielded = _support(d, rtol, law.material.shear_rate_scale)
             d = np.where(yielded, d, 0.0)

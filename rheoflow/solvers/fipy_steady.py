@@ -215,13 +215,14 @@ class FipySteady(Solver):
                                           "|A r (g - d)|_2 / |R(u=0)|_2",
                  "exact_method": rec.method, "linear_solver": linear.describe(), "linear_solves": rec.linear_solves,
                  "path_eps_per_s": getattr(rec, "path_eps", 0.0), "path_regularization_error": getattr(rec, "path_error", 0.0),
-                 "penalty_scale": PENALTY_SCALE, "multiplier_updates": rec.multiplier_updates,
+                 "penalty_scale": getattr(rec, "penalty_scale", PENALTY_SCALE), "multiplier_updates": rec.multiplier_updates,
                  "multiplier_newton_iterations": rec.multiplier_iterations,
                  "compatibility_defect": rec.defect if rec.defect is not None else float("nan"),
                  "residual_floor": rec.floor,
                  "coordinates": problem.coordinates.name, "regularization": "none (exact rigid zones)",
                  "regularization_kind": "none", "regularization_eps_per_s": 0.0,
-                 "yielded_criterion": ("strain-rate support: a cell with a face whose strain rate d is not zero"
+                 "yielded_criterion": ("strain-rate support: a cell with a face (2-D: a triangle at its node) "
+                                       "whose strain rate d is not zero"
                                        if rec.method == "multipliers" else
                                        "strain-rate support of the vanishing-regularisation limit: a cell with a "
                                        "face whose strain rate does not fall with eps"),
