@@ -16,8 +16,10 @@ half cell beside the side carries its tangential gradient and no normal one; a f
 it) has no side nodes: the half cell under it carries no energy. Measured on the heap (Q* at 18 x 20,
 36 x 40, 72 x 80): without surface nodes 19.805, 19.161, 19.062 (second order); with mirror nodes there
 16.239, 18.145, 18.790 (order 1.5, and 1.6x the Newton iterations; with a residual-norm line search the
-iteration diverged). The force is lumped on the nodes by cell volume (``f V_i``). In 1-D this is exactly
-the FV two-point scheme.
+iteration diverged). The force is lumped on the nodes by cell volume (``f V_i``, the FV cell's load, the half
+cell under a free surface included); the Galerkin load ``f int phi_i`` with the surface strip's load added
+on the top row converged at first order only (Q* 16.05, 17.74, 18.53, 18.85 at 18 x 20 ... 144 x 160).
+In 1-D this is exactly the FV two-point scheme.
 
 Each rectangle of four neighbouring nodes is split both ways (lower-left/upper-right and
 lower-right/upper-left) and the two P1 energies are averaged: four "corner triangles" per rectangle,
