@@ -404,8 +404,9 @@ def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_s
     def iteration(prox, linear, line_search):
         return EnergyNewton(prox, linear) if variational and line_search else Newton(prox, linear, line_search)
 
+    loose = rtol if len(scales) == 1 or level_rtol is None else max(rtol, level_rtol)  # way-points' tolerance
     out = Record()
-    x, sub = continuation(prox, [level], x, iteration(prox, linear, line_search), rtol, rtol,
+    x, sub = continuation(prox, [level], x, iteration(prox, linear, line_search), loose, loose,
                           max_iterations - rec.iterations, progress)
     _add(out, sub)
     ref = prox.reference_norm(level)
@@ -461,7 +462,7 @@ def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_s
             out.linear_solves += 1
             if np.linalg.norm(prox.residual(compatible, level)) <= np.linalg.norm(prox.residual(x, level)):
                 x = compatible
-        tol = rtol if final or len(scales) == 1 else max(rtol, level_rtol)  # a way-point: loosely
+        tol = rtol if final else loose  # a way-point: loosely
         x, sub = continuation(prox, [level], x, iteration(prox, linear, line_search), tol, tol,
                               max_iterations - rec.iterations - out.iterations, progress)
         _add(out, sub)
