@@ -78,7 +78,7 @@ def figure(name, rows, out):
     ax.loglog([r["time_s"] for r in reg], [r["l2_error"] for r in reg], "o-", label="regularised Newton (eps in sqrt(g/d))")
     for i, r in enumerate(reg):  # staggered: neighbouring points sit close in time
         ax.annotate(f"eps={r['eps']:g}", (r["time_s"], r["l2_error"]), textcoords="offset points",
-                    xytext=(4, 4 if i % 2 == 0 else -11), fontsize=7)
+                    xytext=(5, 4) if i % 2 == 0 else (-48, -12), fontsize=7)
     ex = [r for r in rows if r["eps"] == 0]
     ax.loglog([r["time_s"] for r in ex], [r["l2_error"] for r in ex], "s", color="C3", ms=8, label="exact (kind: none)")
     ax.set_xlabel("wall time [s]")
@@ -89,9 +89,12 @@ def figure(name, rows, out):
                   "heap": "heap (Jop et al. Fig. 3), 72 x 80; Q* vs grid-converged 19.02"}[name], fontsize=10)
     from matplotlib.ticker import NullFormatter
 
-    from matplotlib.ticker import FormatStrFormatter, LogLocator
+    from matplotlib.ticker import FormatStrFormatter, LogLocator, MaxNLocator
 
-    ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))  # a readable time axis within a decade
+    times = [r["time_s"] for r in rows]
+    # a readable time axis: 1-2-5 ticks over a wide span, four plain ones within a narrow one
+    ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)) if max(times) > 5 * min(times)
+                               else MaxNLocator(nbins=4))
     ax.xaxis.set_major_formatter(FormatStrFormatter("%g"))
     ax.xaxis.set_minor_formatter(NullFormatter())  # log-axis minor labels collide
     ax.legend(fontsize=8)
