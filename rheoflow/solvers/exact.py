@@ -199,8 +199,9 @@ class ProximalSystem:
         """The augmented Lagrangian minimised over ``d``, ``L(u) = sum w psi - force.u`` with
         ``psi = Phi(s) + tau_y s + (|Pi(q)|^2 - |lam|^2)/(2 r)``, whose gradient is ``-residual`` (on an
         operator whose balance is a gradient: :class:`~rheoflow.solvers.dual_mesh.DualMesh`).
-        ``Phi(s) = int_0^s eta_rate(t) t dt`` by 8-point Gauss-Legendre quadrature (the integrand is
-        smooth: exact for Bingham, 1e-12 for mu(I))."""
+        ``Phi(s) = int_0^s eta_rate(t) t dt`` by 8-point Gauss-Legendre quadrature (exact for Bingham;
+        for mu(I) within 1.6e-5 of Phi at s = 1e-8 ... 1e2 1/s, P = 1 ... 1e3 Pa, 4 points: 2.5e-3). It only
+        steers the line search."""
         q, lam, s, yielded = self.project(level, self.op.gradient(u))
         psi = (np.einsum("kf,kf->f", lam, lam) - np.einsum("kf,kf->f", level.lam, level.lam)) / (2 * level.r)
         on = np.flatnonzero(yielded)
@@ -374,7 +375,7 @@ class EnergyNewton:
             curvature = E - self.E - alpha * slope
             alpha = min(max(-slope * alpha**2 / (2 * curvature), 0.1 * alpha), 0.5 * alpha)
         self.R, self.J = self.prox.residual_and_jacobian(trial, level)
-        self.E = self.prox.energy(trial, level)
+        self.E = E
         return trial, float(np.linalg.norm(self.R)), 1
 
 
