@@ -18,9 +18,10 @@ import re
 
 import numpy as np
 import yaml
-from hypothesis import HealthCheck, assume, given, settings, strategies as st
+from hypothesis import HealthCheck, assume, example, given, settings, strategies as st
 
 import rheoflow
+from rheoflow.drivers.base import ESTIMATES
 
 EXAMPLES = settings.default.max_examples
 
@@ -119,6 +120,7 @@ models = st.sampled_from([{}, {"rheology.model": "newtonian", "rheology.viscosit
 @settings(max_examples=max(10, EXAMPLES // 2), deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(params=physical, model=models)
+@example(params={"geometry.theta_deg": 1e-160}, model={})  # all creep: regularization_error = +inf, said
 def test_runs_are_right_or_say_so(cli, tmp_path, params, model):
     params = {**params, **model}
     if model:  # the laws without mu(I) parameters refuse them: keep the cases that validate
@@ -143,6 +145,10 @@ def test_runs_are_right_or_say_so(cli, tmp_path, params, model):
                     ok = ok | (np.isposinf(v) & (result.fields["shear_rate"] == 0))
                 assert np.all(ok), name
         for name, v in result.diagnostics.items():
+            if name in ESTIMATES and isinstance(v, float) and math.isinf(v):
+                # all creep: the estimate is +inf by contract, and the result must say so
+                assert v > 0 and any("regularisation" in w for w in result.warnings), (name, result.warnings)
+                continue
             assert not isinstance(v, float) or math.isfinite(v), name
 
 
