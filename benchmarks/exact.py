@@ -67,6 +67,30 @@ def measure(name, repeat, cells=200):
     return rows
 
 
+OFFSETS = [(6, 4), (6, -11), (-6, 4), (-6, -11), (6, 14), (-6, -21), (6, -21), (-6, 14)]
+"""Candidate label positions around a point [points]; negative x puts the label to the point's left."""
+
+
+def _label_points(fig, ax, labels, markers):
+    """Annotate each (text, x, y) at the first offset whose box overlaps neither an earlier label nor any
+    marker: the eps points of a work-precision curve often sit within a label's width of each other."""
+    ax.margins(x=0.3, y=0.3)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    dots = [ax.transData.transform((x, y)) for x, y in markers]
+    taken = []
+    for text, x, y in labels:
+        for dx, dy in OFFSETS:
+            a = ax.annotate(text, (x, y), textcoords="offset points", xytext=(dx, dy), fontsize=7,
+                            ha="left" if dx > 0 else "right")
+            box = a.get_window_extent(renderer).expanded(1.05, 1.15)
+            hit = any(box.overlaps(b) for b in taken) or any(box.padded(4).contains(px, py) for px, py in dots)
+            if not hit or (dx, dy) == OFFSETS[-1]:
+                taken.append(box)
+                break
+            a.remove()
+
+
 def figure(name, rows, out):
     import matplotlib
 
@@ -76,20 +100,17 @@ def figure(name, rows, out):
     fig, ax = plt.subplots(figsize=(5.2, 3.8))
     reg = [r for r in rows if r["eps"] > 0]
     ax.loglog([r["time_s"] for r in reg], [r["l2_error"] for r in reg], "o-", label="regularised Newton (eps in sqrt(g/d))")
-    for i, r in enumerate(reg):  # staggered: neighbouring points sit close in time
-        ax.annotate(f"eps={r['eps']:g}", (r["time_s"], r["l2_error"]), textcoords="offset points",
-                    xytext=(5, 4) if i % 2 == 0 else (-48, -12), fontsize=7)
     ex = [r for r in rows if r["eps"] == 0]
     ax.loglog([r["time_s"] for r in ex], [r["l2_error"] for r in ex], "s", color="C3", ms=8, label="exact (kind: none)")
+    _label_points(fig, ax, [(f"eps={r['eps']:g}", r["time_s"], r["l2_error"]) for r in reg],
+                  [(r["time_s"], r["l2_error"]) for r in rows])
     ax.set_xlabel("wall time [s]")
     ax.set_ylabel("relative error of Q* vs grid-converged [-]" if name == "heap" else
                   "relative L2 error of u vs closed form [-]")
     ax.set_title({"bingham_film": "Bingham film with plug, 200 cells",
                   "incline_near_yield": "mu(I) incline at 20.91 deg, 200 cells",
                   "heap": "heap (Jop et al. Fig. 3), 72 x 80; Q* vs grid-converged 19.02"}[name], fontsize=10)
-    from matplotlib.ticker import NullFormatter
-
-    from matplotlib.ticker import FormatStrFormatter, LogLocator, MaxNLocator
+    from matplotlib.ticker import FormatStrFormatter, LogLocator, MaxNLocator, NullFormatter
 
     times = [r["time_s"] for r in rows]
     # a readable time axis: 1-2-5 ticks over a wide span, four plain ones within a narrow one
@@ -157,7 +178,15 @@ def main():
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "performance")
     parser.add_argument("--heap", action="store_true")
+    parser.add_argument("--replot", action="store_true", help="redraw the figures from the CSVs under --out, run nothing")
     args = parser.parse_args()
+    if args.replot:
+        for path in sorted(args.out.glob("exact_*.csv")):
+            with open(path, newline="") as fh:
+                rows = [{k: (v if k == "method" else float(v) if k not in ("converged",) else v == "True")
+                         for k, v in row.items()} for row in csv.DictReader(fh)]
+            figure(path.stem.removeprefix("exact_"), rows, args.out)
+        return
     rheoflow.run(None, ["solver.cells=10"])  # import FiPy once, outside the timings
     args.out.mkdir(parents=True, exist_ok=True)
     tables = {name: measure(name, args.repeat) for name in SCENES}
