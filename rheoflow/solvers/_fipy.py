@@ -4,7 +4,10 @@ user chose one, rheoflow asks for the scipy suite, which is always installed."""
 from __future__ import annotations
 
 import os
+from contextlib import contextmanager
 from functools import cache
+
+_shared = None  # {axes key: mesh} inside shared_meshes()
 
 
 @cache
@@ -15,9 +18,31 @@ def fipy():
     return _fipy
 
 
+@contextmanager
+def shared_meshes():
+    """Within it, :func:`mesh_for` builds one mesh per set of axes and returns it again (the
+    discretisations of one system's fields share their mesh and FiPy's cached geometry); it is
+    dropped on exit."""
+    global _shared
+    outer, _shared = _shared, ({} if _shared is None else _shared)
+    try:
+        yield
+    finally:
+        _shared = outer
+
+
 def mesh_for(axes):
     """A FiPy Grid1D or Grid2D with the cell widths of ``axes`` (x = axes[0], y = axes[1]), shifted to
     their first faces (an annulus starts at its inner radius)."""
+    if _shared is not None:
+        key = tuple(id(a) for a in axes)
+        if key not in _shared:
+            _shared[key] = (axes, _build(axes))  # the axes kept alive, so that their ids stay theirs
+        return _shared[key][1]
+    return _build(axes)
+
+
+def _build(axes):
     fp = fipy()
     if len(axes) == 1:
         mesh = fp.Grid1D(dx=axes[0].widths)

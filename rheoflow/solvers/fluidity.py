@@ -37,7 +37,7 @@ import scipy.sparse.linalg as spla
 
 from ..problem import FieldSpec, Free, Wall
 from .linear import Auto
-from .operators import Discretization
+from .operators import Discretization, FluxJacobian
 from .system import FieldEquation
 
 _TINY = 1e-300
@@ -79,14 +79,25 @@ class FluidityEquation(FieldEquation):
             disc = system.discs[self.spec.name]
             blocks, walls = one_sided_gradient(system.momentum)
             L, l = disc.diffusion()
-            ops = {"blocks": blocks, "walls": walls, "L": L.tocsr(), "l": l, "c2": law.length**2,
+            L, n = L.tocoo(), disc.n_cells
+            cells = np.arange(n)
+            L = sp.csr_matrix((np.concatenate([L.data, np.zeros(n)]),  # every diagonal entry stored
+                               (np.concatenate([L.row, cells]), np.concatenate([L.col, cells]))), shape=(n, n))
+            L.sum_duplicates()
+            rows = np.repeat(np.arange(disc.n_cells), np.diff(L.indptr))
+            # the Jacobian's blocks assembled into patterns fixed per system (a row-weighted sum of the
+            # gradient blocks; the Laplacian's data with its diagonal shifted), not by sparse products
+            ops = {"blocks": blocks, "walls": walls, "L": L, "l": l, "c2": law.length**2,
+                   "diagonal": np.flatnonzero(L.indices == rows),
+                   "gradient": FluxJacobian(disc, blocks, left=sp.identity(disc.n_cells, format="csr")),
                    "mu_s": law.params.mu_s, "ba": law.b * m.d * np.sqrt(m.rho_s) * mean_inverse_sqrt(disc),
                    "M": disc.mass}
             self._ops = (system, ops)
         return self._ops[1]
 
-    def shear_rate(self, system, q, jacobian=True):
-        """The cell shear rate ``|gd|`` this equation uses, and its Jacobian by the velocity unknown."""
+    def shear_rate(self, system, q, jacobian=True, weight=1.0):
+        """The cell shear rate ``|gd|`` this equation uses, and its Jacobian by the velocity unknown
+        (its rows times ``weight``)."""
         ops = self.operators(system)
         stretch = system.momentum.metric.stretch_cell
         g = np.array([B @ q + w for B, w in zip(ops["blocks"], ops["walls"])])
@@ -94,8 +105,7 @@ class FluidityEquation(FieldEquation):
         if not jacobian:
             return stretch * mag, None
         unit = g / np.maximum(mag, _TINY)
-        J = sum(sp.diags(stretch * unit[k]) @ B for k, B in enumerate(ops["blocks"]))
-        return stretch * mag, sp.csr_matrix(J)
+        return stretch * mag, ops["gradient"].assemble(weight * stretch * unit)
 
     def cell_shear_rate(self, system, q):
         """The one-sided shear rate, reported in the result's fields (so that ``friction = |gd|/g``
@@ -113,10 +123,12 @@ class FluidityEquation(FieldEquation):
     def residual_and_jacobian(self, system, state, law):
         o = self.operators(system)
         g = state[self.spec.name]
-        S, dS = self.shear_rate(system, state["u"])
+        S, dS = self.shear_rate(system, state["u"], weight=o["M"] * (1 - o["ba"] * g))
         R = o["c2"] * (o["L"] @ g + o["l"]) - o["M"] * (o["mu_s"] * g - S + o["ba"] * S * g)
-        return R, {self.spec.name: (o["c2"] * o["L"] - sp.diags(o["M"] * (o["mu_s"] + o["ba"] * S))).tocsr(),
-                   "u": sp.diags(o["M"] * (1 - o["ba"] * g)) @ dS}
+        L = o["L"]
+        data = o["c2"] * L.data
+        data[o["diagonal"]] -= o["M"] * (o["mu_s"] + o["ba"] * S)
+        return R, {self.spec.name: sp.csr_matrix((data, L.indices, L.indptr), shape=L.shape), "u": dS}
 
     def initial(self, system, state):
         """The local fluidity of the estimated stress ratio; a zero starting velocity is replaced by

@@ -230,6 +230,13 @@ class Discretization:
             self.__dict__["_flux_jacobian"] = FluxJacobian(self)
         return self.__dict__["_flux_jacobian"]
 
+    @property
+    def normal_jacobian(self) -> "FluxJacobian":
+        """``D diag(c) Gn``: the 5-point Jacobian of a flux that depends on the normal gradient alone."""
+        if "_normal_jacobian" not in self.__dict__:
+            self.__dict__["_normal_jacobian"] = FluxJacobian(self, [self.Gn])
+        return self.__dict__["_normal_jacobian"]
+
     def to_velocity(self, q):
         """The physical field from the unknown (``u = r omega`` in cylindrical coordinates)."""
         return q * self.metric.scale_cell
@@ -294,7 +301,14 @@ class Discretization:
         gn = np.einsum("kf,kf->f", self.normals, g)
         R = self.D @ (self.areas * eta * gn) + self.force
         along = self.areas * deta * self.metric.stretch_face * gn / np.maximum(norm, _TINY)
-        J = self.flux_jacobian.assemble(self.areas * eta * self.normals + along * g)
+        if face_fields and not np.any(along):
+            # a coupled law whose viscosity does not depend on |gd| at fixed fields (a fluidity): the
+            # tangential terms vanish and sum_k n_k G_k = Gn, so J is the 5-point D diag(A eta) Gn
+            # exactly; the 9-point pattern's stored zeros would cost SuperLU's ordering its quality
+            # (heap 36 x 80 coupled NGF: 4.4e5 -> 3.1e5 nonzeros in L + U, 12.7 -> 7.2 ms)
+            J = self.normal_jacobian.assemble([self.areas * eta])
+        else:
+            J = self.flux_jacobian.assemble(self.areas * eta * self.normals + along * g)
         if self.has_robin:
             R = R - self.robin * q
             J = (J - sp.diags(self.robin)).tocsc()
@@ -324,30 +338,38 @@ class FluxJacobian:
 
     The sparsity pattern is fixed by the mesh, so it is built once per grid (from the structure of
     ``D G``, without sorting all entries); each assembly is then two sparse mat-vecs into the CSC
-    data array instead of a chain of sparse products."""
+    data array instead of a chain of sparse products. ``blocks`` replaces the ``G_k`` by other
+    (n_faces, n_cells) operators and ``left`` the face-to-cell sum ``D`` by another (rows, n_faces)
+    one: the same assembly of any ``sum_k left diag(c_k) blocks_k`` (the normal part ``D diag(c) Gn``
+    alone, a coupled block ``D diag(c) Fv``, a row-weighted ``sum_k diag(c_k) B_k``)."""
 
-    def __init__(self, disc: Discretization):
+    def __init__(self, disc: Discretization, blocks=None, left=None):
         nf, nc = disc.n_faces, disc.n_cells
-        blocks = [disc.G[k * nf:(k + 1) * nf].tocsr() for k in range(disc.dim)]
+        if blocks is None:
+            blocks = [disc.G[k * nf:(k + 1) * nf].tocsr() for k in range(disc.dim)]
+        blocks = [sp.csr_matrix(B) for B in blocks]
+        left = disc.D if left is None else sp.csr_matrix(left)
+        nf, nc = blocks[0].shape[0], blocks[0].shape[1]
+        nr = left.shape[0]
         # The pattern is the structure of D (G_0 + G_1): a sparse product of the patterns alone (all
         # entries one, so nothing cancels), sorted column by column, instead of np.unique over every
         # (row, column) pair (1.2 s of a 288 x 320 heap's 15 s, once per grid).
         ones = lambda M: sp.csr_matrix((np.ones(M.nnz), M.indices, M.indptr), shape=M.shape)  # noqa: E731
-        structure = (ones(disc.D) @ sum(ones(Gk) for Gk in blocks)).tocsc()
+        structure = (ones(left) @ sum(ones(Gk) for Gk in blocks)).tocsc()
         structure.sort_indices()
         self.indices = structure.indices.astype(np.int32)
         self.indptr = structure.indptr.astype(np.int32)
-        self.shape = (nc, nc)
-        # int64: the (column, row) keys j * nc + i overflow int32 beyond about 46,000 cells
-        pattern = np.repeat(np.arange(nc, dtype=np.int64), np.diff(self.indptr)) * nc + self.indices
+        self.shape = (nr, nc)
+        # int64: the (column, row) keys j * nr + i overflow int32 beyond about 46,000 cells
+        pattern = np.repeat(np.arange(nc, dtype=np.int64), np.diff(self.indptr)) * nr + self.indices
         del structure
-        Dc = disc.D.tocoo()
+        Dc = left.tocoo()
         self.maps = []
         for Gk in blocks:  # one block at a time: the temporaries of one are freed before the next
             counts = np.diff(Gk.indptr)[Dc.col]
             which = np.repeat(np.arange(Dc.nnz), counts)
             at = Gk.indptr[Dc.col][which] + np.arange(len(which)) - (np.cumsum(counts) - counts)[which]
-            position = np.searchsorted(pattern, Gk.indices[at].astype(np.int64) * nc + Dc.row[which])
+            position = np.searchsorted(pattern, Gk.indices[at].astype(np.int64) * nr + Dc.row[which])
             self.maps.append(sp.csr_matrix((Dc.data[which] * Gk.data[at], (position, Dc.col[which])),
                                            shape=(len(pattern), nf)))
             del counts, which, at, position

@@ -71,15 +71,21 @@ class System:
     """All unknowns of a :class:`Problem` on one mesh: the residual and Jacobian of the whole."""
 
     def __init__(self, problem: Problem):
+        from . import _fipy
+
         self.problem = problem
-        self.momentum = Discretization.build(problem)
-        self.equations = problem.equations
-        self.discs = {"u": self.momentum}
-        for eq in self.equations:
-            self.discs[eq.spec.name] = eq.discretization(problem)
+        with _fipy.shared_meshes():  # one FiPy mesh for every field (its geometry computed once)
+            self.momentum = Discretization.build(problem)
+            self.equations = problem.equations
+            self.discs = {"u": self.momentum}
+            for eq in self.equations:
+                self.discs[eq.spec.name] = eq.discretization(problem)
         self.names = list(self.discs)
         self.n_cells = self.momentum.n_cells
         self.row_scale = {}
+        self._couplings = {}
+        self._layout = None  # BlockLayout of the coupled Jacobian
+        self._start = None  # initial(None, law)
 
     # -- the unknown vector ------------------------------------------------------------------------
 
@@ -104,11 +110,17 @@ class System:
         return np.concatenate([np.asarray(state[name], float) for name in self.names])
 
     def initial(self, q0: np.ndarray | None, law) -> np.ndarray:
-        """Velocity unknown ``q0`` (zero if None), then each extra field's own start."""
+        """Velocity unknown ``q0`` (zero if None), then each extra field's own start (an equation's
+        start depends on the system and the state alone: the one from rest is computed once)."""
+        if q0 is None and self._start is not None:
+            return self._start.copy()
         state = {"u": np.zeros(self.n_cells) if q0 is None else np.asarray(q0, float)}
         for eq in self.equations:
             state[eq.spec.name] = eq.initial(self, state)
-        return self.join(state)
+        x = self.join(state)
+        if q0 is None:
+            self._start = x.copy()
+        return x
 
     def rest(self, law) -> np.ndarray:
         """The starting state with the velocity at rest (the reference of relative residuals)."""
@@ -158,16 +170,27 @@ class System:
         scales = self._scales(state, law)
         faces = self.face_fields(state)
         R_u, J_uu, by_field = self.momentum.residual_and_jacobian(state["u"], law, faces)
-        D = self.momentum.D
-        rows = [[J_uu] + [(D @ sp.diags(by_field[name]) @ self.discs[name].Fv) if name in by_field else None
+        rows = [[J_uu] + [self._coupling(name).assemble([by_field[name]]) if name in by_field else None
                           for name in self.names[1:]]]
         residuals = [R_u]
         for eq in self.equations:
             R, blocks = eq.residual_and_jacobian(self, state, law)
             s = scales[eq.spec.name]
             residuals.append(s * R)
-            rows.append([s * blocks[name] if name in blocks else None for name in self.names])
-        return np.concatenate(residuals), sp.bmat(rows, format="csc")
+            rows.append([blocks[name] * s if name in blocks else None for name in self.names])
+        rows = [[None if B is None else _compressed(B) for B in row] for row in rows]
+        if self._layout is None or not self._layout.fits(rows):
+            self._layout = BlockLayout(rows)
+        return np.concatenate(residuals), self._layout.assemble(rows)
+
+    def _coupling(self, name):
+        """``D diag(c) Fv_name``: the momentum rows' block by an extra field, whose face values enter
+        the viscosity (assembled into a pattern built once per system)."""
+        if name not in self._couplings:
+            from .operators import FluxJacobian
+
+            self._couplings[name] = FluxJacobian(self.momentum, [self.discs[name].Fv])
+        return self._couplings[name]
 
     def residual_floor(self, x, law) -> float:
         if not self.coupled:
@@ -180,3 +203,62 @@ class System:
         state = self.split(self.rest(law))
         face = self.face_fields(state) if self.coupled else None
         return max(np.linalg.norm(self.momentum.residual(state["u"], law, face)), 1e-300)
+
+
+class BlockLayout:
+    """The CSC pattern of a block matrix (``sp.bmat`` of ``rows``, blocks in CSR or CSC with
+    canonical indices: :func:`_compressed`) and where each block's stored
+    entries go in it, built once for the blocks' patterns: a Newton iteration keeps its blocks'
+    patterns, and each later assembly is one gather per block into the data array instead of
+    ``sp.bmat``'s sort (a changed pattern, e.g. entries a sparse product dropped as zeros, builds a
+    new layout: same matrix)."""
+
+    def __init__(self, rows):
+        shapes = [next(B.shape for B in row if B is not None) for row in rows]
+        offsets_r = np.concatenate(([0], np.cumsum([s[0] for s in shapes])))
+        widths = [next(row[j].shape[1] for row in rows if row[j] is not None) for j in range(len(rows[0]))]
+        offsets_c = np.concatenate(([0], np.cumsum(widths)))
+        self.shape = (int(offsets_r[-1]), int(offsets_c[-1]))
+        keys, self.blocks = [], []
+        for i, row in enumerate(rows):
+            for j, B in enumerate(row):
+                if B is None:
+                    continue
+                fmt = B.format
+                major = np.repeat(np.arange(len(B.indptr) - 1, dtype=np.int64), np.diff(B.indptr))
+                r, c = (major, B.indices) if fmt == "csr" else (B.indices, major)
+                keys.append((c + offsets_c[j]) * self.shape[0] + (r + offsets_r[i]))
+                self.blocks.append((i, j, fmt, B.indices.copy(), B.indptr.copy()))
+        keys = np.concatenate(keys)
+        order = np.argsort(keys, kind="stable")
+        sorted_keys = keys[order]
+        self.indices = (sorted_keys % self.shape[0]).astype(np.int32)
+        counts = np.bincount(sorted_keys // self.shape[0], minlength=self.shape[1])
+        self.indptr = np.concatenate(([0], np.cumsum(counts))).astype(np.int32)
+        self.where = np.empty(len(keys), dtype=np.int64)
+        self.where[order] = np.arange(len(keys))  # entry k of the concatenated blocks -> its place
+        self.nnz = len(keys)
+
+    def fits(self, rows) -> bool:
+        for i, j, fmt, indices, indptr in self.blocks:
+            B = rows[i][j]
+            if B is None or B.format != fmt:
+                return False
+            if not (len(B.indices) == len(indices) and np.array_equal(B.indptr, indptr)
+                    and np.array_equal(B.indices, indices)):
+                return False
+        return sum(B is not None for row in rows for B in row) == len(self.blocks)
+
+    def assemble(self, rows) -> sp.csc_matrix:
+        data = np.empty(self.nnz)
+        data[self.where] = np.concatenate([rows[i][j].data for i, j, *_ in self.blocks])
+        return sp.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
+
+
+def _compressed(B):
+    """``B`` in CSR or CSC (as given if it is one) with canonical (sorted, unique) indices."""
+    if B.format not in ("csr", "csc"):
+        B = B.tocsr()
+    if not B.has_canonical_format:
+        B.sum_duplicates()
+    return B
