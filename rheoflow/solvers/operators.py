@@ -38,9 +38,12 @@ _TINY = 1e-300
 
 
 def _side_masks(mesh, names):
-    sides = [("facesLeft", "facesRight"), ("facesBottom", "facesTop")]
-    return {f"{axis}_{end}": np.asarray(getattr(mesh, sides[k][j]).value, dtype=bool)
-            for k, axis in enumerate(names) for j, end in enumerate(("min", "max"))}
+    """The faces of each side, as FiPy's ``facesLeft`` ... ``facesTop`` define them (face centre
+    coordinate equal to its extreme), computed on the array: those properties take Python's ``min``
+    element by element over a FiPy variable (a third of a 72 x 80 system's set-up)."""
+    x = np.asarray(mesh.faceCenters.value, dtype=float).reshape(len(names), -1)
+    return {f"{axis}_{end}": x[k] == (x[k].min() if end == "min" else x[k].max())
+            for k, axis in enumerate(names) for end in ("min", "max")}
 
 
 @dataclass(frozen=True)

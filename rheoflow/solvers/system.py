@@ -235,8 +235,9 @@ class BlockLayout:
         self.indices = (sorted_keys % self.shape[0]).astype(np.int32)
         counts = np.bincount(sorted_keys // self.shape[0], minlength=self.shape[1])
         self.indptr = np.concatenate(([0], np.cumsum(counts))).astype(np.int32)
-        self.where = np.empty(len(keys), dtype=np.int64)
-        self.where[order] = np.arange(len(keys))  # entry k of the concatenated blocks -> its place
+        where = np.empty(len(keys), dtype=np.int64)
+        where[order] = np.arange(len(keys))  # entry k of the concatenated blocks -> its place
+        self.where = np.split(where, np.cumsum([len(b[3]) for b in self.blocks])[:-1])  # per block
         self.nnz = len(keys)
 
     def fits(self, rows) -> bool:
@@ -251,7 +252,8 @@ class BlockLayout:
 
     def assemble(self, rows) -> sp.csc_matrix:
         data = np.empty(self.nnz)
-        data[self.where] = np.concatenate([rows[i][j].data for i, j, *_ in self.blocks])
+        for (i, j, *_), where in zip(self.blocks, self.where):
+            data[where] = rows[i][j].data
         return sp.csc_matrix((data, self.indices, self.indptr), shape=self.shape)
 
 
