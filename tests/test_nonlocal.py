@@ -129,6 +129,7 @@ def jacobian_error(problem):
     system = System(problem)
     law = problem.rheology
     x = system.initial(None, law)
+    system.residual_and_jacobian(x, law)  # the first assembly lays out the pattern, the next reuses it
     x = x * (1 + 0.1 * np.random.default_rng(2).random(system.size))
     _, J = system.residual_and_jacobian(x, law)
     fd = np.empty((system.size, system.size))
@@ -157,6 +158,53 @@ def test_the_block_jacobian_matches_finite_differences_on_the_heap_and_in_cylind
                       coordinates=Cylindrical())
     error, coupled = jacobian_error(annulus)
     assert error < 1e-6 and coupled
+
+
+def test_the_coupled_jacobian_keeps_the_five_point_pattern_of_a_fluidity_viscosity():
+    """eta = P r(g) does not depend on |gd|: the momentum block is D diag(A eta) Gn, 5 points per row
+    and no stored zeros of the 9-point pattern (which misled SuperLU's fill-reducing ordering), and
+    the same as the 9-point assembly (docs/numerics.md, "Continuation of coupled systems")."""
+    from rheoflow.config import load_config
+    from rheoflow.solvers.system import System
+
+    cfg = load_config({"rheology": {"model": "nonlocal_fluidity"},
+                       "geometry": {"kind": "heap", "depth": 0.01, "width": 0.01}, "solver": {"cells": [8, 6]}})
+    problem = cfg.geometry.cls(cfg.geometry.params, cfg.material).problem(cfg.build_rheology(), cfg.cells())
+    system = System(problem)
+    law = problem.rheology
+    x = system.initial(None, law)
+    _, J = system.residual_and_jacobian(x, law)
+    n = system.n_cells
+    J_uu = J[:n, :n].tocsr()
+    assert np.all(J.data != 0) and np.diff(J_uu.indptr).max() == 5
+    mom = system.momentum
+    state = system.split(x)
+    eta = mom.face_viscosity(state["u"], law, system.face_fields(state))
+    nine = mom.flux_jacobian.assemble(mom.areas * eta * mom.normals)  # the general path, deta = 0
+    assert np.diff(nine.tocsr().indptr).max() == 9
+    assert abs(nine - J_uu).max() <= 1e-14 * abs(nine).max()
+
+
+def test_the_block_layout_assembles_what_bmat_does_and_sees_a_changed_pattern():
+    import scipy.sparse as sp
+
+    from rheoflow.solvers.system import BlockLayout, _compressed
+
+    rng = np.random.default_rng(0)
+    blocks = lambda seed: [[sp.random(5, 5, 0.4, "csr", random_state=seed), None],  # noqa: E731
+                           [sp.random(3, 5, 0.5, "csc", random_state=seed + 1),
+                            sp.random(3, 4, 0.5, "csr", random_state=seed + 2)]]
+    rows = [[None if B is None else _compressed(B) for B in row] for row in blocks(1)]
+    layout = BlockLayout(rows)
+    assert (layout.assemble(rows) != sp.bmat(rows, format="csc")).nnz == 0
+    again = [[None if B is None else B.copy() for B in row] for row in rows]
+    for row in again:
+        for B in row:
+            if B is not None:
+                B.data[:] = rng.random(B.nnz)
+    assert layout.fits(again) and (layout.assemble(again) != sp.bmat(again, format="csc")).nnz == 0
+    other = [[None if B is None else _compressed(B) for B in row] for row in blocks(7)]
+    assert not layout.fits(other)
 
 
 def test_the_coupled_newton_converges_on_the_heap_and_in_an_annular_couette_cell():
