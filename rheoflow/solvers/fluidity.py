@@ -137,13 +137,13 @@ class FluidityEquation(FieldEquation):
         mom = system.momentum
         q = np.asarray(state["u"], float)
         P = mom.cell_pressure
+        linear = Auto()
         if np.any(q):
             S, _ = self.shear_rate(system, q, jacobian=False)
             o = self.operators(system)
             g = S / (o["mu_s"] + o["ba"] * S)  # the local relation at the given shear rate
-        else:
-            L, l = mom.diffusion()  # the Newtonian (eta = 1) solve: its stress ratio
-            S, _ = self.shear_rate(system, Auto().solve(L.tocsc(), -l), jacobian=False)
+        else:  # the Newtonian (eta = 1) solve: its stress ratio
+            S, _ = self.shear_rate(system, carried_velocity(mom, None, None, linear), jacobian=False)
             with np.errstate(divide="ignore", invalid="ignore"):
                 g = self.law.local_fluidity(np.where(P > 0, S / P, 0.0), P)
         top = np.max(g, initial=0.0)
@@ -152,17 +152,21 @@ class FluidityEquation(FieldEquation):
             top = float(np.sqrt(np.max(P) / m.rho_s) / m.d)
         g = np.maximum(g, FLOOR * top)
         if not np.any(q):
-            state["u"] = carried_velocity(mom, self.law, system.discs[self.spec.name].face_values(g))
+            state["u"] = carried_velocity(mom, self.law, system.discs[self.spec.name].face_values(g), linear)
         return g
 
 
-def carried_velocity(mom: Discretization, law, face_g) -> np.ndarray:
+def carried_velocity(mom: Discretization, law, face_g, linear=None) -> np.ndarray:
     """The velocity unknown that carries the driving force with the viscosity ``P/g`` at fixed ``g``
-    (one linear solve: the momentum flux is linear in the velocity at fixed viscosity; by the linear
-    solver ``auto`` chooses, a banded LU on the heap, 4x faster than ``spsolve``'s default)."""
-    eta = law.coupled_viscosity(None, mom.face_pressure, {"fluidity": face_g})[0]
-    K = (mom.D @ sp.diags(mom.areas * eta) @ mom.Gn - sp.diags(mom.robin)).tocsc()
-    return Auto().solve(K, -(mom.D @ (mom.areas * eta * mom.gn_wall) + mom.force))
+    (``law`` None: the viscosity 1, a Newtonian solve); one linear solve, the momentum flux being
+    linear in the velocity at fixed viscosity, by ``linear`` (default: the solver ``auto`` chooses, a
+    banded LU on the heap, 4x faster than ``spsolve``'s default; one instance for both of the start's
+    solves keeps its band layout, the matrix being the 5-point ``D diag(A eta) Gn`` of one pattern)."""
+    eta = 1.0 if law is None else law.coupled_viscosity(None, mom.face_pressure, {"fluidity": face_g})[0]
+    K = mom.normal_jacobian.assemble([mom.areas * eta])
+    if mom.has_robin:
+        K = (K - sp.diags(mom.robin)).tocsc()
+    return (linear or Auto()).solve(K, -(mom.D @ (mom.areas * eta * mom.gn_wall) + mom.force))
 
 
 def one_sided_gradient(mom: Discretization):
