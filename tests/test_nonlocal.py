@@ -269,3 +269,31 @@ def test_the_tangent_predictor_keeps_the_heap_answer_and_saves_the_steps_after_e
     assert predicted.converged and plain.converged
     assert predicted.attrs["total_iterations"] < 0.75 * plain.attrs["total_iterations"]
     assert predicted.diagnostics["Q_star"] == pytest.approx(plain.diagnostics["Q_star"], rel=1e-8)
+
+
+def test_superlu_solves_again_with_its_kept_factors_only_when_asked_to_keep_them():
+    """Newton.predict's tangent on a coupled system: the factors of the level's last step, kept by the
+    linear solver (keep_last), solve a new right-hand side; a solver that keeps none says so (None)."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from rheoflow.solvers.linear import Auto, SuperLU
+
+    rng = np.random.default_rng(3)
+    n = 40
+    A = (sp.random(n, n, 0.1, random_state=4) + sp.diags(4 + rng.random(n))).tocsc()
+    B = (A + sp.diags(rng.random(n))).tocsc()  # the same pattern: the kept ordering's path
+    b, c = rng.random(n), rng.random(n)
+    plain = SuperLU()
+    plain.solve(A, b)
+    assert plain.solve_again(c) is None
+    kept = SuperLU()
+    kept.keep_last = True
+    kept.solve(A, b)  # the first matrix of a pattern: SuperLU orders it, nothing is kept
+    assert kept.solve_again(c) is None
+    kept.solve(B, b)
+    assert np.allclose(kept.solve_again(c), spla.spsolve(B, c), rtol=1e-12, atol=0)
+    auto = Auto()
+    auto.keep_last = True
+    auto.solve(sp.diags(1.0 + rng.random(n)).tocsc(), b)  # banded: keeps nothing
+    assert auto.solve_again(c) is None

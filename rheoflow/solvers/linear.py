@@ -42,10 +42,16 @@ class LinearSolver(ABC):
     """Solves ``J x = rhs`` for a sparse square ``J`` (CSC)."""
 
     name: str = "linear solver"
+    keep_last: bool = False  # keep the last factorisation for solve_again (set by a coupled Newton)
 
     @abstractmethod
     def solve(self, J, rhs) -> np.ndarray:
         """The solution; raises :class:`~rheoflow.errors.NotConvergedError` if it cannot find one."""
+
+    def solve_again(self, rhs) -> np.ndarray | None:
+        """``J^-1 rhs`` with the matrix of the last :meth:`solve`, from its kept factorisation
+        (``keep_last``), without factorising again; None where the solver keeps none."""
+        return None
 
     def describe(self) -> str:
         return self.name
@@ -89,6 +95,7 @@ class SuperLU(LinearSolver):
         J = J.tocsc()
         if not J.has_canonical_format:
             J.sum_duplicates()
+        self._last = None  # a kept factorisation is freed before the next one is made
         pattern = self._pattern
         if pattern is None or not pattern.fits(J):
             pattern = self._pattern = _Pattern(J)
@@ -105,8 +112,18 @@ class SuperLU(LinearSolver):
         del data  # one copy of the matrix while SuperLU factorises it
         lu = spla.splu(A, permc_spec="NATURAL", diag_pivot_thresh=self.DIAG_PIVOT_THRESH,
                        relax=self.RELAX, panel_size=self.PANEL_SIZE, options={"SymmetricMode": True})
+        if self.keep_last:
+            self._last = (lu, rows, cols, pattern.perm)
         x = np.empty(len(rhs))
         x[pattern.perm] = lu.solve((rows * rhs)[pattern.perm])
+        return cols * x
+
+    def solve_again(self, rhs):
+        if getattr(self, "_last", None) is None:
+            return None
+        lu, rows, cols, perm = self._last
+        x = np.empty(len(rhs))
+        x[perm] = lu.solve((rows * rhs)[perm])
         return cols * x
 
 
@@ -327,7 +344,11 @@ class Auto(LinearSolver):
             self._solvers[kind] = Banded(max_bandwidth=J.shape[0]) if kind == "banded" else \
                 {"amg": AMG, "superlu": SuperLU}[kind]()
         self.chosen = self._solvers[kind]
+        self.chosen.keep_last = self.keep_last
         return self.chosen.solve(J, rhs)
+
+    def solve_again(self, rhs):
+        return self.chosen.solve_again(rhs) if self.chosen is not None else None
 
     def describe(self) -> str:
         used = [s.describe() for s in self._solvers.values()]
