@@ -15,7 +15,8 @@ An iteration (Newton, Picard) is an object with ``start(x, law) -> |R|`` (prepar
 system (a law with an extra field, ``system.coupled``) an iteration with ``predict(x, law, next_law) ->
 (x, linear solves)`` (Newton's tangent predictor) moves the answer of each level towards the next before
 it starts: there the drops of ``eps`` otherwise cost about seven damped Newton steps each (nonlocal
-fluidity on the heap 36 x 80: 34 iterations without, 17 and 2 predictor solves with). Single-field
+fluidity on the heap 36 x 80: 34 iterations without, 16 and 2 predictor solves with, the predictor's with
+the factors of the level's last step). Single-field
 systems start each level from the last answer, as measured fastest for them.
 """
 from __future__ import annotations
