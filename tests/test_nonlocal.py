@@ -297,3 +297,18 @@ def test_superlu_solves_again_with_its_kept_factors_only_when_asked_to_keep_them
     auto.keep_last = True
     auto.solve(sp.diags(1.0 + rng.random(n)).tocsc(), b)  # banded: keeps nothing
     assert auto.solve_again(c) is None
+
+
+def test_the_regularisation_error_of_a_coupled_answer_restarts_from_its_converged_fluidity():
+    """The estimate's re-solve at eps/10 starts from the answer's fluidity (Solver.resolve's fields),
+    not from the local relation at the answer's shear rate: split-bottom cell 24 x 10, 3 Newton steps
+    (from the local relation: no convergence in 200, no estimate); heap 24 x 24, 4 steps (11)."""
+    cell = yaml.safe_load((ROOT / "configs" / "split_bottom" / "mu_i_fenistein.yaml").read_text())
+    cell["rheology"] = {"model": "nonlocal_fluidity"}
+    cell["solver"]["cells"] = [24, 10]
+    cell.pop("output", None)
+    heap = {"rheology": {"model": "nonlocal_fluidity"}, "geometry": {"kind": "heap"}, "solver": {"cells": [24, 24]}}
+    for config in (cell, heap):
+        d = rheoflow.run(config).diagnostics
+        assert math.isfinite(d["regularization_error"]) and d["regularization_error"] < 1e-3
+        assert d["regularization_error_levels"] == 1 and d["regularization_error_iterations"] <= 6

@@ -22,6 +22,7 @@ regularisation and how to remove it.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
 import time
 
@@ -43,6 +44,17 @@ def main_observable(geometry, observables: dict) -> str | None:
     (:attr:`rheoflow.geometry.base.Geometry.main_observable`), where this answer has it."""
     name = geometry.main_observable
     return name if name in observables else None
+
+
+def _extra(solver, problem, state) -> dict:
+    """The answer's extra unknown fields as ``resolve``'s ``fields`` (where the solver takes them): a
+    coupled re-solve that restarted its fluidity from the local relation took 19 Newton steps on the
+    heap 72 x 80 instead of 4, and none converged in 200 on the split-bottom cell 120 x 48 (3 from the
+    converged fluidity)."""
+    extra = {spec.name: state.fields[spec.name] for spec in problem.fields[1:] if spec.name in state.fields}
+    if not extra or "fields" not in inspect.signature(solver.resolve).parameters:
+        return {}
+    return {"fields": extra}
 
 
 def regularised(problem) -> bool:
@@ -71,7 +83,7 @@ def estimate(geometry, solver, problem, result, observables: dict) -> dict:
     start = time.perf_counter()
     for level in range(1, MAX_LEVELS + 1):
         fine = dataclasses.replace(problem, rheology=law.with_eps(law.regularization.eps / K**level))
-        state = solver.resolve(fine, initial=state.fields["u"], previous=previous)
+        state = solver.resolve(fine, initial=state.fields["u"], previous=previous, **_extra(solver, fine, state))
         previous = fine.rheology
         iterations += int(state.iterations)
         solves += int(state.attrs.get("linear_solves", state.iterations))

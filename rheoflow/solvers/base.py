@@ -58,12 +58,13 @@ class Solver(ABC):
     def solve(self, problem: Problem, initial: np.ndarray | None = None) -> Result:
         """Solve ``problem``; ``initial`` is a starting velocity [m/s] of shape ``problem.shape``."""
 
-    def resolve(self, problem: Problem, initial: np.ndarray, previous=None) -> Result:
+    def resolve(self, problem: Problem, initial: np.ndarray, previous=None, fields: dict | None = None) -> Result:
         """Solve ``problem`` from ``initial``, the converged answer of a nearby problem (the same one at
         another regularisation scale, for the law ``previous``): a backend may skip its globalisation
-        (no continuation) and reuse what it knows of ``previous``'s answer. Used by
-        the regularisation-error estimate (:mod:`rheoflow.drivers.regularization_error`). Default:
-        :meth:`solve`."""
+        (no continuation) and reuse what it knows of ``previous``'s answer. ``fields`` holds that
+        answer's other unknown fields (a law's extra fields, e.g. ``{"fluidity": ...}``, each of shape
+        ``problem.shape``), a start for them too. Used by the regularisation-error estimate
+        (:mod:`rheoflow.drivers.regularization_error`). Default: :meth:`solve`."""
         return self.solve(problem, initial=initial)
 
     @property

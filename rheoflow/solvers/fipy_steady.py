@@ -93,7 +93,7 @@ class FipySteady(Solver):
     def solve(self, problem: Problem, initial: np.ndarray | None = None) -> Result:
         return self._solve(problem, initial, self.params)
 
-    def resolve(self, problem: Problem, initial: np.ndarray, previous=None) -> Result:
+    def resolve(self, problem: Problem, initial: np.ndarray, previous=None, fields=None) -> Result:
         """One level at the problem's own scale from a nearby converged ``initial``: no continuation,
         no progress line (the regularisation-error estimate's re-solve). ``previous``, the law
         ``initial`` solves, gives the primal-dual iteration its dual variable (the yield stress, nearly
@@ -104,9 +104,9 @@ class FipySteady(Solver):
         Picard would need hundreds of sweeps, the primal Jacobian 200 steps, for this one level."""
         quiet = self.params.model_copy(update={"continuation": [], "progress": False, "strategy": "newton",
                                                "linearization": "auto", "sequencing": False})
-        return self._solve(problem, initial, quiet, previous)
+        return self._solve(problem, initial, quiet, previous, fields)
 
-    def _solve(self, problem, initial, p, previous=None) -> Result:
+    def _solve(self, problem, initial, p, previous=None, fields=None) -> Result:
         from ..progress import ProgressBar
         from .continuation import continuation
         from .newton import Newton, PrimalDual
@@ -128,7 +128,8 @@ class FipySteady(Solver):
             scales = continuation_schedule(reg.eps / rate, p.continuation)
             levels = [law.with_eps(s * rate) for s in scales]
         q0 = None if initial is None else system.momentum.from_velocity(to_fipy_order(np.asarray(initial, float)))
-        x0 = system.initial(q0, law)
+        x0 = system.initial(q0, law, None if fields is None or q0 is None else
+                            {k: to_fipy_order(np.asarray(v, float)) for k, v in fields.items()})
         linearization, predicted = None, False
         if p.strategy == "newton":
             # yield-stress flows converge in about half the steps with the primal-dual Jacobian (heap

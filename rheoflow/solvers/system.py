@@ -109,14 +109,16 @@ class System:
     def join(self, state: dict) -> np.ndarray:
         return np.concatenate([np.asarray(state[name], float) for name in self.names])
 
-    def initial(self, q0: np.ndarray | None, law) -> np.ndarray:
-        """Velocity unknown ``q0`` (zero if None), then each extra field's own start (an equation's
-        start depends on the system and the state alone: the one from rest is computed once)."""
+    def initial(self, q0: np.ndarray | None, law, fields: dict | None = None) -> np.ndarray:
+        """Velocity unknown ``q0`` (zero if None), then each extra field: its value in ``fields`` (FiPy
+        order, e.g. a nearby converged answer's), else its equation's own start (which depends on the
+        system and the state alone: the one from rest is computed once)."""
         if q0 is None and self._start is not None:
             return self._start.copy()
         state = {"u": np.zeros(self.n_cells) if q0 is None else np.asarray(q0, float)}
         for eq in self.equations:
-            state[eq.spec.name] = eq.initial(self, state)
+            given = (fields or {}).get(eq.spec.name)
+            state[eq.spec.name] = np.array(given, float) if given is not None else eq.initial(self, state)
         x = self.join(state)
         if q0 is None:
             self._start = x.copy()
