@@ -8,7 +8,9 @@ field's :class:`FieldEquation`, and the viscosity may depend on the extra fields
 
     J = [[J_uu, J_ug], [J_gu, J_gg]],   J_ug = D diag(A (n.g) d eta/d g_f) Fv_g,
 
-and the rows of each extra equation are scaled by ``|R_u(0)| / scale_g`` (:meth:`FieldEquation.scale`,
+assembled into a CSC pattern laid out once per system (:class:`BlockLayout`; the blocks themselves into
+fixed patterns through :class:`~rheoflow.solvers.operators.FluxJacobian`), and the rows of each extra
+equation are scaled by ``|R_u(0)| / scale_g`` (:meth:`FieldEquation.scale`,
 fixed at the starting state) so that one relative residual
 ``|R|_2 / |R(0)|_2`` measures convergence of the whole system (a row scaling leaves Newton's steps
 unchanged). With a single field the system is exactly the momentum discretisation.
