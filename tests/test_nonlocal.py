@@ -129,6 +129,7 @@ def jacobian_error(problem):
     system = System(problem)
     law = problem.rheology
     x = system.initial(None, law)
+    system.residual_and_jacobian(x, law)  # the first assembly lays out the pattern, the next reuses it
     x = x * (1 + 0.1 * np.random.default_rng(2).random(system.size))
     _, J = system.residual_and_jacobian(x, law)
     fd = np.empty((system.size, system.size))
@@ -157,6 +158,53 @@ def test_the_block_jacobian_matches_finite_differences_on_the_heap_and_in_cylind
                       coordinates=Cylindrical())
     error, coupled = jacobian_error(annulus)
     assert error < 1e-6 and coupled
+
+
+def test_the_coupled_jacobian_keeps_the_five_point_pattern_of_a_fluidity_viscosity():
+    """eta = P r(g) does not depend on |gd|: the momentum block is D diag(A eta) Gn, 5 points per row
+    and no stored zeros of the 9-point pattern (which misled SuperLU's fill-reducing ordering), and
+    the same as the 9-point assembly (docs/numerics.md, "Continuation of coupled systems")."""
+    from rheoflow.config import load_config
+    from rheoflow.solvers.system import System
+
+    cfg = load_config({"rheology": {"model": "nonlocal_fluidity"},
+                       "geometry": {"kind": "heap", "depth": 0.01, "width": 0.01}, "solver": {"cells": [8, 6]}})
+    problem = cfg.geometry.cls(cfg.geometry.params, cfg.material).problem(cfg.build_rheology(), cfg.cells())
+    system = System(problem)
+    law = problem.rheology
+    x = system.initial(None, law)
+    _, J = system.residual_and_jacobian(x, law)
+    n = system.n_cells
+    J_uu = J[:n, :n].tocsr()
+    assert np.all(J.data != 0) and np.diff(J_uu.indptr).max() == 5
+    mom = system.momentum
+    state = system.split(x)
+    eta = mom.face_viscosity(state["u"], law, system.face_fields(state))
+    nine = mom.flux_jacobian.assemble(mom.areas * eta * mom.normals)  # the general path, deta = 0
+    assert np.diff(nine.tocsr().indptr).max() == 9
+    assert abs(nine - J_uu).max() <= 1e-14 * abs(nine).max()
+
+
+def test_the_block_layout_assembles_what_bmat_does_and_sees_a_changed_pattern():
+    import scipy.sparse as sp
+
+    from rheoflow.solvers.system import BlockLayout, _compressed
+
+    rng = np.random.default_rng(0)
+    blocks = lambda seed: [[sp.random(5, 5, 0.4, "csr", random_state=seed), None],  # noqa: E731
+                           [sp.random(3, 5, 0.5, "csc", random_state=seed + 1),
+                            sp.random(3, 4, 0.5, "csr", random_state=seed + 2)]]
+    rows = [[None if B is None else _compressed(B) for B in row] for row in blocks(1)]
+    layout = BlockLayout(rows)
+    assert (layout.assemble(rows) != sp.bmat(rows, format="csc")).nnz == 0
+    again = [[None if B is None else B.copy() for B in row] for row in rows]
+    for row in again:
+        for B in row:
+            if B is not None:
+                B.data[:] = rng.random(B.nnz)
+    assert layout.fits(again) and (layout.assemble(again) != sp.bmat(again, format="csc")).nnz == 0
+    other = [[None if B is None else _compressed(B) for B in row] for row in blocks(7)]
+    assert not layout.fits(other)
 
 
 def test_the_coupled_newton_converges_on_the_heap_and_in_an_annular_couette_cell():
@@ -221,3 +269,46 @@ def test_the_tangent_predictor_keeps_the_heap_answer_and_saves_the_steps_after_e
     assert predicted.converged and plain.converged
     assert predicted.attrs["total_iterations"] < 0.75 * plain.attrs["total_iterations"]
     assert predicted.diagnostics["Q_star"] == pytest.approx(plain.diagnostics["Q_star"], rel=1e-8)
+
+
+def test_superlu_solves_again_with_its_kept_factors_only_when_asked_to_keep_them():
+    """Newton.predict's tangent on a coupled system: the factors of the level's last step, kept by the
+    linear solver (keep_last), solve a new right-hand side; a solver that keeps none says so (None)."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from rheoflow.solvers.linear import Auto, SuperLU
+
+    rng = np.random.default_rng(3)
+    n = 40
+    A = (sp.random(n, n, 0.1, random_state=4) + sp.diags(4 + rng.random(n))).tocsc()
+    B = (A + sp.diags(rng.random(n))).tocsc()  # the same pattern: the kept ordering's path
+    b, c = rng.random(n), rng.random(n)
+    plain = SuperLU()
+    plain.solve(A, b)
+    assert plain.solve_again(c) is None
+    kept = SuperLU()
+    kept.keep_last = True
+    kept.solve(A, b)  # the first matrix of a pattern: SuperLU orders it, nothing is kept
+    assert kept.solve_again(c) is None
+    kept.solve(B, b)
+    assert np.allclose(kept.solve_again(c), spla.spsolve(B, c), rtol=1e-12, atol=0)
+    auto = Auto()
+    auto.keep_last = True
+    auto.solve(sp.diags(1.0 + rng.random(n)).tocsc(), b)  # banded: keeps nothing
+    assert auto.solve_again(c) is None
+
+
+def test_the_regularisation_error_of_a_coupled_answer_restarts_from_its_converged_fluidity():
+    """The estimate's re-solve at eps/10 starts from the answer's fluidity (Solver.resolve's fields),
+    not from the local relation at the answer's shear rate: split-bottom cell 24 x 10, 3 Newton steps
+    (from the local relation: no convergence in 200, no estimate); heap 24 x 24, 4 steps (11)."""
+    cell = yaml.safe_load((ROOT / "configs" / "split_bottom" / "mu_i_fenistein.yaml").read_text())
+    cell["rheology"] = {"model": "nonlocal_fluidity"}
+    cell["solver"]["cells"] = [24, 10]
+    cell.pop("output", None)
+    heap = {"rheology": {"model": "nonlocal_fluidity"}, "geometry": {"kind": "heap"}, "solver": {"cells": [24, 24]}}
+    for config in (cell, heap):
+        d = rheoflow.run(config).diagnostics
+        assert math.isfinite(d["regularization_error"]) and d["regularization_error"] < 1e-3
+        assert d["regularization_error_levels"] == 1 and d["regularization_error_iterations"] <= 6

@@ -37,7 +37,7 @@ import scipy.sparse.linalg as spla
 
 from ..problem import FieldSpec, Free, Wall
 from .linear import Auto
-from .operators import Discretization
+from .operators import Discretization, FluxJacobian
 from .system import FieldEquation
 
 _TINY = 1e-300
@@ -79,14 +79,25 @@ class FluidityEquation(FieldEquation):
             disc = system.discs[self.spec.name]
             blocks, walls = one_sided_gradient(system.momentum)
             L, l = disc.diffusion()
-            ops = {"blocks": blocks, "walls": walls, "L": L.tocsr(), "l": l, "c2": law.length**2,
+            L, n = L.tocoo(), disc.n_cells
+            cells = np.arange(n)
+            L = sp.csr_matrix((np.concatenate([L.data, np.zeros(n)]),  # every diagonal entry stored
+                               (np.concatenate([L.row, cells]), np.concatenate([L.col, cells]))), shape=(n, n))
+            L.sum_duplicates()
+            rows = np.repeat(np.arange(disc.n_cells), np.diff(L.indptr))
+            # the Jacobian's blocks assembled into patterns fixed per system (a row-weighted sum of the
+            # gradient blocks; the Laplacian's data with its diagonal shifted), not by sparse products
+            ops = {"blocks": blocks, "walls": walls, "L": L, "l": l, "c2": law.length**2,
+                   "diagonal": np.flatnonzero(L.indices == rows),
+                   "gradient": FluxJacobian(disc, blocks, left=sp.identity(disc.n_cells, format="csr")),
                    "mu_s": law.params.mu_s, "ba": law.b * m.d * np.sqrt(m.rho_s) * mean_inverse_sqrt(disc),
                    "M": disc.mass}
             self._ops = (system, ops)
         return self._ops[1]
 
-    def shear_rate(self, system, q, jacobian=True):
-        """The cell shear rate ``|gd|`` this equation uses, and its Jacobian by the velocity unknown."""
+    def shear_rate(self, system, q, jacobian=True, weight=1.0):
+        """The cell shear rate ``|gd|`` this equation uses, and its Jacobian by the velocity unknown
+        (its rows times ``weight``)."""
         ops = self.operators(system)
         stretch = system.momentum.metric.stretch_cell
         g = np.array([B @ q + w for B, w in zip(ops["blocks"], ops["walls"])])
@@ -94,8 +105,7 @@ class FluidityEquation(FieldEquation):
         if not jacobian:
             return stretch * mag, None
         unit = g / np.maximum(mag, _TINY)
-        J = sum(sp.diags(stretch * unit[k]) @ B for k, B in enumerate(ops["blocks"]))
-        return stretch * mag, sp.csr_matrix(J)
+        return stretch * mag, ops["gradient"].assemble(weight * stretch * unit)
 
     def cell_shear_rate(self, system, q):
         """The one-sided shear rate, reported in the result's fields (so that ``friction = |gd|/g``
@@ -113,10 +123,12 @@ class FluidityEquation(FieldEquation):
     def residual_and_jacobian(self, system, state, law):
         o = self.operators(system)
         g = state[self.spec.name]
-        S, dS = self.shear_rate(system, state["u"])
+        S, dS = self.shear_rate(system, state["u"], weight=o["M"] * (1 - o["ba"] * g))
         R = o["c2"] * (o["L"] @ g + o["l"]) - o["M"] * (o["mu_s"] * g - S + o["ba"] * S * g)
-        return R, {self.spec.name: (o["c2"] * o["L"] - sp.diags(o["M"] * (o["mu_s"] + o["ba"] * S))).tocsr(),
-                   "u": sp.diags(o["M"] * (1 - o["ba"] * g)) @ dS}
+        L = o["L"]
+        data = o["c2"] * L.data
+        data[o["diagonal"]] -= o["M"] * (o["mu_s"] + o["ba"] * S)
+        return R, {self.spec.name: sp.csr_matrix((data, L.indices, L.indptr), shape=L.shape), "u": dS}
 
     def initial(self, system, state):
         """The local fluidity of the estimated stress ratio; a zero starting velocity is replaced by
@@ -125,13 +137,13 @@ class FluidityEquation(FieldEquation):
         mom = system.momentum
         q = np.asarray(state["u"], float)
         P = mom.cell_pressure
+        linear = Auto()
         if np.any(q):
             S, _ = self.shear_rate(system, q, jacobian=False)
             o = self.operators(system)
             g = S / (o["mu_s"] + o["ba"] * S)  # the local relation at the given shear rate
-        else:
-            L, l = mom.diffusion()  # the Newtonian (eta = 1) solve: its stress ratio
-            S, _ = self.shear_rate(system, Auto().solve(L.tocsc(), -l), jacobian=False)
+        else:  # the Newtonian (eta = 1) solve: its stress ratio
+            S, _ = self.shear_rate(system, carried_velocity(mom, None, None, linear), jacobian=False)
             with np.errstate(divide="ignore", invalid="ignore"):
                 g = self.law.local_fluidity(np.where(P > 0, S / P, 0.0), P)
         top = np.max(g, initial=0.0)
@@ -140,17 +152,21 @@ class FluidityEquation(FieldEquation):
             top = float(np.sqrt(np.max(P) / m.rho_s) / m.d)
         g = np.maximum(g, FLOOR * top)
         if not np.any(q):
-            state["u"] = carried_velocity(mom, self.law, system.discs[self.spec.name].face_values(g))
+            state["u"] = carried_velocity(mom, self.law, system.discs[self.spec.name].face_values(g), linear)
         return g
 
 
-def carried_velocity(mom: Discretization, law, face_g) -> np.ndarray:
+def carried_velocity(mom: Discretization, law, face_g, linear=None) -> np.ndarray:
     """The velocity unknown that carries the driving force with the viscosity ``P/g`` at fixed ``g``
-    (one linear solve: the momentum flux is linear in the velocity at fixed viscosity; by the linear
-    solver ``auto`` chooses, a banded LU on the heap, 4x faster than ``spsolve``'s default)."""
-    eta = law.coupled_viscosity(None, mom.face_pressure, {"fluidity": face_g})[0]
-    K = (mom.D @ sp.diags(mom.areas * eta) @ mom.Gn - sp.diags(mom.robin)).tocsc()
-    return Auto().solve(K, -(mom.D @ (mom.areas * eta * mom.gn_wall) + mom.force))
+    (``law`` None: the viscosity 1, a Newtonian solve); one linear solve, the momentum flux being
+    linear in the velocity at fixed viscosity, by ``linear`` (default: the solver ``auto`` chooses, a
+    banded LU on the heap, 4x faster than ``spsolve``'s default; one instance for both of the start's
+    solves keeps its band layout, the matrix being the 5-point ``D diag(A eta) Gn`` of one pattern)."""
+    eta = 1.0 if law is None else law.coupled_viscosity(None, mom.face_pressure, {"fluidity": face_g})[0]
+    K = mom.normal_jacobian.assemble([mom.areas * eta])
+    if mom.has_robin:
+        K = (K - sp.diags(mom.robin)).tocsc()
+    return (linear or Auto()).solve(K, -(mom.D @ (mom.areas * eta * mom.gn_wall) + mom.force))
 
 
 def one_sided_gradient(mom: Discretization):
