@@ -200,34 +200,42 @@ class DualMesh:
         return float(np.finfo(float).eps * np.linalg.norm(abs(self.Gt) @ (self.weights * r * spread).ravel()))
 
     def rigid_velocity(self, u, strain):
-        """``u`` with each rigid zone at its one velocity: the nodes joined by triangles of zero strain
-        rate (``strain``) share a value in the exact discrete solution, which the iterative solve meets
-        to its tolerance only (heap: 1e-10 of the flow). A zone touching walls of one velocity takes it,
-        a free plug the mean of its nodes; a zone between walls of different velocities is left."""
-        from scipy.sparse.csgraph import connected_components
-
+        """``u`` with each rigid zone at its one velocity (:func:`rigid_zones_at_rest`): the nodes joined
+        by triangles of zero strain rate (``strain``)."""
         rigid = np.linalg.norm(strain, axis=0) == 0
-        v = self._vertex[rigid]
-        n = len(self._vertex_value)
-        edges = sp.csr_matrix((np.ones(2 * len(v)), (np.concatenate([v[:, 0], v[:, 0]]),
-                                                     np.concatenate([v[:, 1], v[:, 2]]))), shape=(n, n))
-        _, label = connected_components(edges, directed=False)
-        touched = np.zeros(n, bool)
-        touched[v.ravel()] = True
-        out = np.array(u, float)
-        cells = np.arange(self.n_cells)
-        for zone in np.unique(label[touched]):
-            members = np.flatnonzero((label == zone) & touched)
-            walls, free = members[members >= self.n_cells], members[members < self.n_cells]
-            if len(walls):
-                values = self._vertex_value[walls]
-                if np.ptp(values) <= 1e-12 * np.max(np.abs(values), initial=0.0):
-                    out[cells[free]] = values[0]
-            elif len(free):
-                out[free] = np.mean(out[free])
-        return out
+        return rigid_zones_at_rest(u, self._vertex[rigid], self._vertex_value)
 
     def cell_shear_rate(self, u, strain):
         """Per cell, the weighted mean strain rate ``|d|`` of the triangles at its node."""
         w = self.incidence @ self.weights
         return (self.incidence @ (self.weights * np.linalg.norm(strain, axis=0))) / np.maximum(w, _TINY)
+
+
+def rigid_zones_at_rest(u, elements, vertex_value):
+    """``u`` with each rigid zone at its one velocity. ``elements`` (m, k) lists the vertices of each rigid
+    element (a triangle, or a face's two cells): vertices ``< n`` are the unknowns, the others wall points
+    of value ``vertex_value[v]`` (``n = len(u)``; NaN for the unknowns). Vertices joined by elements of zero
+    strain rate share a value in the exact discrete solution, which the iterative solve meets to its
+    tolerance only (heap: 1e-10 of the flow). A zone touching walls of one velocity takes it, a free plug
+    the mean of its nodes; a zone between walls of different velocities is left."""
+    from scipy.sparse.csgraph import connected_components
+
+    n_cells, n = len(u), len(vertex_value)
+    v = np.asarray(elements, int).reshape(len(elements), -1)
+    rows = np.repeat(v[:, 0], v.shape[1] - 1)
+    cols = v[:, 1:].ravel()
+    edges = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+    _, label = connected_components(edges, directed=False)
+    touched = np.zeros(n, bool)
+    touched[v.ravel()] = True
+    out = np.array(u, float)
+    for zone in np.unique(label[touched]):
+        members = np.flatnonzero((label == zone) & touched)
+        walls, free = members[members >= n_cells], members[members < n_cells]
+        if len(walls):
+            values = vertex_value[walls]
+            if np.ptp(values) <= 1e-12 * np.max(np.abs(values), initial=0.0):
+                out[free] = values[0]
+        elif len(free):
+            out[free] = np.mean(out[free])
+    return out

@@ -84,9 +84,11 @@ def check_exact(problem) -> None:
     if problem.equations:
         raise ConfigError(f"rheology.regularization.kind: none: {law.name} adds fields of its own and the exact "
                           f"solve handles local laws only{how}")
-    if not isinstance(problem.coordinates, Cartesian):
-        raise ConfigError(f"rheology.regularization.kind: none: the exact solve handles Cartesian scenes, "
-                          f"not {problem.coordinates.name} coordinates{how}")
+    if not isinstance(problem.coordinates, Cartesian) and problem.dimension != 1:
+        raise ConfigError(f"rheology.regularization.kind: none: the exact solve handles Cartesian scenes and "
+                          f"1-D {problem.coordinates.name} ones (annular_shear), not 2-D "
+                          f"{problem.coordinates.name} coordinates (split_bottom: no convex (r, z) "
+                          f"discretisation yet){how}")
 
 
 @dataclass
@@ -99,31 +101,49 @@ class Multiplier:
     scale: float  # the strain-rate scale tau_y/r [1/s], for the record
 
 
+def strain_stretch(disc):
+    """Per face the factor ``s`` of the strain-rate vector ``s g`` of the unknown's gradient ``g``
+    (:class:`~rheoflow.solvers.operators.Metric`): 1 in Cartesian coordinates, ``r`` in cylindrical ones,
+    where the unknown is ``omega = u/r`` and ``s g = r d omega/dr = du/dr - u/r``, the azimuthal shear rate
+    (docs/physics.md section 11)."""
+    return disc.metric.stretch_face
+
+
 class FaceFluxes:
     """The FV face gradient of a :class:`~rheoflow.solvers.operators.Discretization` as the operator of
-    :class:`ProximalSystem` (the 1-D scenes): per face a gradient vector, balance ``sum_f D A n.lam +
-    force`` (and a Robin side's ``-robin u``). :class:`~rheoflow.solvers.dual_mesh.DualMesh` is the
-    2-D one, with the same interface."""
+    :class:`ProximalSystem` (the 1-D scenes): per face the strain-rate vector ``d = s g`` (``s`` of
+    :func:`strain_stretch`: the Cartesian gradient, or the annulus's ``r d omega/dr``), balance
+    ``sum_f D (A w/s) n.lam + force`` (and a Robin side's ``-robin u``), ``A w/s`` the face weight of the
+    stress (``A r^2`` in cylindrical coordinates: the torque ``r^2 tau`` is what each face carries), so that
+    ``lam`` is the law's stress and ``|lam| <= tau_y`` its yield criterion in every coordinate system.
+    In 1-D the balance is the gradient of the discrete energy ``sum_f (A w/s) h_f [Phi(|d|) +
+    tau_y |d|] - force.u`` (the annulus: ``int [Phi + tau_y |gd|] r dr``, physics.md section 4).
+    :class:`~rheoflow.solvers.dual_mesh.DualMesh` is the 2-D one, with the same interface."""
 
     def __init__(self, disc):
         self.disc = disc
-        self.pressure, self.weights, self.g_wall = disc.face_pressure, disc.areas, disc.g_wall
+        s = strain_stretch(disc)
+        self.stretch = s
+        # the axis face of a cylindrical grid (r = 0) carries no flux (w = r^3): weight 0, not 0/0
+        self.weights = np.divide(disc.areas, s, out=np.zeros_like(disc.areas), where=s > 0)
+        self.pressure, self.g_wall = disc.face_pressure, s * disc.g_wall
         self.n_cells, self.dim = disc.n_cells, disc.dim
         self.incidence = abs(disc.D)
 
     def gradient(self, u):
-        return self.disc.face_gradient(u)
+        return self.stretch * self.disc.face_gradient(u)
 
     def divergence(self, lam):
         d = self.disc
-        return d.D @ (d.areas * np.einsum("kf,kf->f", d.normals, lam))
+        return d.D @ (self.weights * np.einsum("kf,kf->f", d.normals, lam))
 
     def balance(self, u, lam):
         R = self.divergence(lam) + self.disc.force
         return R - self.disc.robin * u if self.disc.has_robin else R
 
     def jacobian(self, r, iso, aniso, unit):
-        """``d balance / d u`` for ``d lam/d g = r (iso I + aniso unit unit^T)`` per face."""
+        """``d balance / d u`` for ``d lam/d d = r (iso I + aniso unit unit^T)`` per face (the stretch
+        ``s`` of ``d = s g`` cancels against the stress weight ``A w/s``)."""
         import scipy.sparse as sp
 
         d = self.disc
@@ -133,6 +153,22 @@ class FaceFluxes:
 
     def cell_shear_rate(self, u, strain):
         return self.disc.cell_shear_rate(u)
+
+    def rigid_velocity(self, u, strain):
+        """``u`` with each rigid zone at its one value (:func:`~rheoflow.solvers.dual_mesh.
+        rigid_zones_at_rest`): the cells either side of a face with ``d = 0`` share their value, a wall
+        face's cell the wall's (the annulus beyond its yield radius: ``omega = 0`` exactly, at rest)."""
+        from .dual_mesh import rigid_zones_at_rest
+
+        d, nc = self.disc, self.n_cells
+        D = d.D.tocoo()
+        first, second = np.zeros(d.n_faces, int), np.arange(d.n_faces) + nc  # a boundary face: its wall point
+        first[D.col[D.data > 0]] = D.row[D.data > 0]  # the face's first cell (+1), its second (-1)
+        second[D.col[D.data < 0]] = D.row[D.data < 0]
+        other = np.where(d.dirichlet | (second >= nc), np.where(d.dirichlet, second, first), second)
+        rigid = np.linalg.norm(strain, axis=0) == 0
+        values = np.concatenate([np.full(nc, np.nan), np.where(d.dirichlet, d.wall_value, np.nan)])
+        return rigid_zones_at_rest(u, np.stack([first, other], axis=1)[rigid], values)
 
     def floor(self, u, r) -> float:
         d = self.disc
@@ -314,7 +350,7 @@ def path_following(system, law, x0, rtol, level_rtol, max_iterations, linear, li
             x = x_new
             break
         change = float(np.linalg.norm(x_new - x)) if k else math.inf
-        x, g_before, g_prev = x_new, g_prev, disc.face_gradient(x_new)
+        x, g_before, g_prev = x_new, g_prev, strain_stretch(disc) * disc.face_gradient(x_new)
         scale_u = max(scale_u, float(np.linalg.norm(x)))
         rec.path_eps, rec.path_error = eps * rate, change / 99.0 / max(scale_u, _TINY)
         if k >= 2 and rec.path_error <= rtol:
@@ -323,7 +359,7 @@ def path_following(system, law, x0, rtol, level_rtol, max_iterations, linear, li
         rec.message = (f"regularisation error {rec.path_error:.2e} still above rtol {rtol:g} at eps = "
                        f"{PATH_SCALES[-1]:g} sqrt(g/d)")
         rec.converged = False
-    g = disc.face_gradient(x)
+    g = strain_stretch(disc) * disc.face_gradient(x)  # the strain-rate vectors
     mag = np.linalg.norm(g, axis=0)
     stress = level.viscosity(mag, disc.face_pressure) * g
     if g_before is None:
@@ -535,7 +571,10 @@ def _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line
         rec.iterations += polish.iterations
         rec.history += polish.history
         rec.method, rec.message, rec.floor_limited = "multipliers", polish.message, polish.floor_limited
-        return x, lam, d, rec
+        # as on the dual mesh: a face whose d is below the solve's tolerance is rigid (a face stress at
+        # tau_y to round-off: d ~ 1e-16 1/s), and the cells its rigid faces join share one value
+        d = np.where(_support(d, rtol, law.material.shear_rate_scale), d, 0.0)
+        return prox.op.rigid_velocity(x, d), lam, d, rec
     rec.message = (f"{fallback}exact limit by path following to eps = {rec.path_eps:.3g} 1/s (regularisation "
                    f"error {rec.path_error:.1e}); {polish.message}")
     return u, stress, strain, rec
