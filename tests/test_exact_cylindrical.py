@@ -2,7 +2,8 @@
 yield stress", docs/cylindrical.md; physics.md sections 4 and 11): the energy int [Phi + tau_y |gd|] r dr
 in the azimuthal shear rate gd = r d(u/r)/dr, solved by the method of multipliers; beyond the yield radius
 u = 0 and gd = 0 exactly, the yield radius within a cell of its closed form, second order against the
-quadrature for both drives, a stress below yield exactly static; the split-bottom cell refused in one line."""
+quadrature for both drives, a stress below yield exactly static; the split-bottom cell on the dual-mesh P1
+problem in (r, z), its rigid zones turning exactly with the disc or at rest, its band beside the regularised one."""
 import math
 
 import numpy as np
@@ -99,12 +100,53 @@ def test_stress_below_yield_leaves_the_annulus_exactly_static(model, fraction):
     assert not result.fields["yielded"].any() and result.diagnostics["inner_wall_velocity"] == 0.0
 
 
-def test_split_bottom_exact_is_refused_in_one_line(cli, tmp_path):
+SPLIT = "configs/split_bottom/mu_i_fenistein.yaml"
+
+
+def split_bottom(cells, *sets, exact=True):
     from pathlib import Path
 
-    config = Path(__file__).resolve().parents[1] / "configs" / "split_bottom" / "mu_i_fenistein.yaml"
-    out = tmp_path / "s.h5"
-    code, _, err = cli("run", config, "--set", "rheology.regularization.kind=none", "-o", out)
-    assert code == 2 and not out.exists() and "Traceback" not in err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and "split_bottom" in lines[0] and "kind: none" in lines[0]
+    config = Path(__file__).resolve().parents[1] / SPLIT
+    return rheoflow.run(config, [*(["rheology.regularization.kind=none"] if exact else []),
+                                 f"solver.cells={list(cells)}", *sets])
+
+
+def surface_ratio(result):
+    return result.u / result.mesh["r"][:, None] / result.config["geometry"]["disc_angular_velocity"]
+
+
+def test_split_bottom_is_solved_exactly_with_rigid_zones_at_the_wall_velocities():
+    # the dual-mesh P1 problem in (r, z): d_T = r_T grad omega_T, energy weight |T| r_T (physics.md 4b)
+    exact, reg = split_bottom((56, 24)), split_bottom((56, 24), exact=False)
+    assert exact.converged and exact.attrs["exact_method"] == "multipliers"
+    yielded = exact.fields["yielded"].astype(bool)
+    assert yielded.any() and (~yielded).any()
+    assert np.all(exact.fields["shear_rate"][~yielded] == 0.0)
+    assert np.all(np.isinf(exact.fields["viscosity"][~yielded]))
+    w = surface_ratio(exact)
+    assert np.all((w >= 0) & (w <= 1 + 1e-14))  # maximum principle
+    plug = w[~yielded]  # each rigid zone turns with the wall it touches: the disc or the fixed ring
+    on_disc, at_rest = np.abs(plug - 1) < 1e-14, plug == 0.0
+    assert np.all(on_disc | at_rest) and on_disc.any() and at_rest.any()
+    # against the regularised (eps 1e-6 sqrt(g/d)) run: the centre within a radial cell (measured 0.82 mm
+    # of h = 2.5 mm), the exact band narrower (its rigid zones do not creep; measured 3.99 vs 4.80 mm)
+    h = 0.14 / 56
+    assert abs(exact.diagnostics["band_centre"] - reg.diagnostics["band_centre"]) < h
+    assert 0.7 < exact.diagnostics["band_width"] / reg.diagnostics["band_width"] < 1.0
+
+
+def test_split_bottom_turning_as_a_whole_is_one_exactly_rigid_body():
+    result = split_bottom((28, 12), "geometry.disc_radius=0.14")
+    assert result.converged and result.attrs["exact_method"] == "multipliers"
+    assert not result.fields["yielded"].any() and np.all(result.fields["shear_rate"] == 0.0)
+    assert np.max(np.abs(surface_ratio(result) - 1)) < 1e-14  # u = Omega r (to the division's round-off)
+
+
+@pytest.mark.parametrize("sets", [["rheology.model=drucker_prager"],
+                                  ["rheology.model=bingham", "rheology.yield_stress=20",
+                                   "rheology.plastic_viscosity=1"]])
+def test_every_yield_stress_law_solves_exactly_on_the_split_bottom_cell(sets):
+    result = split_bottom((28, 12), *sets)
+    assert result.converged and result.attrs["exact_method"] == "multipliers"
+    rigid = ~result.fields["yielded"].astype(bool)
+    assert rigid.any() and np.all(result.fields["shear_rate"][rigid] == 0.0)

@@ -37,7 +37,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from ..problem import Cartesian
+from ..problem import Cylindrical
 
 _TINY = 1e-300
 
@@ -52,8 +52,8 @@ def _unloaded(problem, k, at, axes) -> bool:
 def unsupported(problem) -> str | None:
     """Why this discretisation cannot take ``problem`` (None if it can): 2-D Cartesian, each side a wall
     or a free side."""
-    if problem.dimension != 2 or not isinstance(problem.coordinates, Cartesian):
-        return "it is for 2-D Cartesian problems"
+    if problem.dimension != 2:
+        return "it is for 2-D problems"
     names = [a.name for a in problem.axes]
     for k, axis in enumerate(names):
         for end in ("min", "max"):
@@ -97,9 +97,12 @@ class DualMesh:
         Y, Z = np.meshgrid(*coords, indexing="ij")
         iy, iz = np.meshgrid(*ids, indexing="ij")
         node = np.where((iy >= 0) & (iz >= 0), iy + iz * ny, -1)  # FiPy order: y fastest
-        # wall values at the wall nodes: each wall side's value, averaged where two walls meet
+        # wall values at the wall nodes: each wall side's value, averaged where two walls meet; in
+        # cylindrical coordinates of the unknown omega = u/r, on the axis its limit u(r)/r at r = 1e-9 R
+        cylindrical = isinstance(problem.coordinates, Cylindrical)
+        radius = np.maximum(Y, 1e-9 * ay.faces[-1]) if cylindrical else np.ones(Y.shape)
         value, count = np.zeros(Y.shape), np.zeros(Y.shape)
-        point = {ay.name: Y, az.name: Z}
+        point = {ay.name: radius if cylindrical else Y, az.name: Z}
         for k, axis in enumerate((ay, az)):
             for end, at in (("min", 0), ("max", -1)):
                 bc = spec.boundaries[f"{axis.name}_{end}"]
@@ -111,7 +114,7 @@ class DualMesh:
                 else:
                     on[:, at] = True
                 v = bc.evaluate(bc.value, {n: c[on] for n, c in point.items()}, int(on.sum()))
-                value[on] += v
+                value[on] += v / radius[on]
                 count[on] += 1
         value = np.where(count > 0, value / np.maximum(count, 1), 0.0)
 
@@ -133,8 +136,13 @@ class DualMesh:
             b = np.zeros((len(A), 3, 2))
             b[:, 0, 0], b[:, 1, 0] = -sy / hy, sy / hy
             b[:, 0, 1], b[:, 2, 1] = -sz / hz, sz / hz
+            w = hy * hz / 4
+            if cylindrical:  # d_T = r_T grad omega_T, weight |T| r_T (r dr dz), r_T the centroid's radius
+                r_T = (2 * coords[0][ca] + coords[0][ca + sy]) / 3
+                b *= r_T[:, None, None]
+                w = w * r_T
             tri_b.append(b)
-            tri_w.append(hy * hz / 4)
+            tri_w.append(w)
             tri_P.append(P)
         flat = np.concatenate(tri_nodes)  # (m, 3) indices into the node grid
         self.b = np.concatenate(tri_b)  # (m, 3, 2): g_T = sum_a b[T, a] u_a
@@ -154,8 +162,9 @@ class DualMesh:
         vals = np.concatenate([self.b[..., k][known] for k in range(2)])
         self.G = sp.csr_matrix((vals, (rows, cols)), shape=(2 * m, self.n_cells))
         self.Gt = self.G.T.tocsr()
-        self.force = np.broadcast_to(np.asarray(problem.body_force, float) * np.outer(
-            ay.widths, az.widths).ravel(order="F"), (self.n_cells,)).copy()
+        load = np.outer(ay.widths * (ay.centres**2 if cylindrical else 1.0), az.widths)  # f u r dr dz = f r^2 omega
+        self.force = np.broadcast_to(np.asarray(problem.body_force, float) * load.ravel(order="F"),
+                                     (self.n_cells,)).copy()
         e = np.nonzero(known)[0]
         self.incidence = sp.csr_matrix((np.ones(len(e)), (self.nodes[known], e)), shape=(self.n_cells, m))
         # the stiffness pattern: per triangle the 3 x 3 block of its known nodes, summed into CSC

@@ -50,7 +50,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConfigError
-from ..problem import Cartesian
 from ..rheology.base import YieldStressLaw
 
 _TINY = 1e-300
@@ -84,11 +83,6 @@ def check_exact(problem) -> None:
     if problem.equations:
         raise ConfigError(f"rheology.regularization.kind: none: {law.name} adds fields of its own and the exact "
                           f"solve handles local laws only{how}")
-    if not isinstance(problem.coordinates, Cartesian) and problem.dimension != 1:
-        raise ConfigError(f"rheology.regularization.kind: none: the exact solve handles Cartesian scenes and "
-                          f"1-D {problem.coordinates.name} ones (annular_shear), not 2-D "
-                          f"{problem.coordinates.name} coordinates (split_bottom: no convex (r, z) "
-                          f"discretisation yet){how}")
 
 
 @dataclass
