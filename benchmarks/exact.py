@@ -9,7 +9,11 @@ wall time (best of ``--repeat``) against the relative L2 error to the closed-for
 the grid's own error, the floor every curve reaches). Writes ``exact_<scene>.csv`` and ``.png`` (error vs
 time, both axes log) under ``--out``. ``--heap`` adds the paper's heap (72 x 80): the error of Q* of
 each solve against the grid-converged Q* = 19.02 (the exact solve on the dual-mesh P1 problem, regularised
-Newton on the FV one), and the h_max/W grid study of the exact solve (18 x 20 ... 144 x 160). Absolute times drift on a shared machine; compare within one run.
+Newton on the FV one), and the h_max/W grid study of the exact solve (18 x 20 ... 144 x 160).
+``--cylindrical`` adds the cylindrical scenes (docs/cylindrical.md): the annular cell (mu(I) config, 200
+cells; Bingham tau_i = 2 tau_y) against its quadrature, and the split-bottom config (112 x 48), exact
+against the shipped regularised config, band centre and width side by side, with a grid study of both
+(``exact_cylindrical.csv``, no figure). Absolute times drift on a shared machine; compare within one run.
 """
 from __future__ import annotations
 
@@ -173,15 +177,61 @@ def heap_study(grids=((18, 20), (36, 40), (72, 80), (144, 160))):
               f"({ex.attrs['exact_method']}, {ex.attrs['multiplier_updates']} updates, {ex.iterations} Newton)")
 
 
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+ANNULI = {"annulus mu(I) couette, 200 cells": (CONFIGS / "annular_shear" / "mu_i_couette.yaml", []),
+          "annulus Bingham tau_i = 2 tau_y, 200 cells": (
+              CONFIGS / "annular_shear" / "mu_i_couette.yaml",
+              ["rheology.model=bingham", "rheology.yield_stress=10", "rheology.plastic_viscosity=1",
+               "geometry.inner_shear_stress=20"])}
+
+
+def cylindrical_rows(repeat, split_cells=(112, 48)):
+    """The cylindrical scenes: exact against the shipped regularised config, same run. Annulus: relative
+    L2 error against the quadrature; split bottom: band centre and width (no exact reference)."""
+    load = rheoflow.config.load_config
+    rows = []
+    for name, (path, sets) in ANNULI.items():
+        for method, extra in (("exact", ["rheology.regularization.kind=none"]), ("regularised (shipped)", [])):
+            t, r = best_run(load(path, [*sets, *extra]), repeat)
+            rows.append({"scene": name, "method": method, "time_s": t, "linear_solves": r.attrs["linear_solves"],
+                         "converged": r.converged, "l2_error": r.diagnostics["l2_error"],
+                         "band_centre": float("nan"), "band_width": float("nan")})
+    grid = f"solver.cells=[{split_cells[0]}, {split_cells[1]}]"
+    for method, extra in (("exact", ["rheology.regularization.kind=none"]), ("regularised (shipped)", [])):
+        t, r = best_run(load(CONFIGS / "split_bottom" / "mu_i_fenistein.yaml", [grid, *extra]), repeat)
+        rows.append({"scene": f"split bottom {split_cells[0]} x {split_cells[1]}", "method": method, "time_s": t,
+                     "linear_solves": r.attrs["linear_solves"], "converged": r.converged, "l2_error": float("nan"),
+                     "band_centre": r.diagnostics["band_centre"], "band_width": r.diagnostics["band_width"]})
+    return rows
+
+
+def split_bottom_study(grids=((28, 12), (56, 24), (112, 48), (224, 96))):
+    """Band centre and width of the exact solve under grid refinement, beside the shipped regularised ones."""
+    load = rheoflow.config.load_config
+    path = CONFIGS / "split_bottom" / "mu_i_fenistein.yaml"
+    print(f"{'grid':>10} {'exact R_c':>10} {'W':>8} {'t':>6} {'reg R_c':>9} {'W':>8} {'t':>6}  [mm, s]")
+    for cells in grids:
+        grid = f"solver.cells=[{cells[0]}, {cells[1]}]"
+        t_ex, ex = best_run(load(path, ["rheology.regularization.kind=none", grid]), 1)
+        t_re, re = best_run(load(path, [grid]), 1)
+        print(f"{cells[0]:>4} x {cells[1]:<3} {1e3 * ex.diagnostics['band_centre']:10.3f} "
+              f"{1e3 * ex.diagnostics['band_width']:8.3f} {t_ex:6.2f} {1e3 * re.diagnostics['band_centre']:9.3f} "
+              f"{1e3 * re.diagnostics['band_width']:8.3f} {t_re:6.2f}  ({ex.attrs['exact_method']}, "
+              f"{ex.iterations} Newton, {ex.attrs['multiplier_updates']} updates; reg {re.attrs['linear_solves']} solves)")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "performance")
     parser.add_argument("--heap", action="store_true")
+    parser.add_argument("--cylindrical", action="store_true", help="only the cylindrical scenes")
     parser.add_argument("--replot", action="store_true", help="redraw the figures from the CSVs under --out, run nothing")
     args = parser.parse_args()
     if args.replot:
         for path in sorted(args.out.glob("exact_*.csv")):
+            if path.stem == "exact_cylindrical":  # a table, no figure
+                continue
             with open(path, newline="") as fh:
                 rows = [{k: (v if k == "method" else float(v) if k not in ("converged",) else v == "True")
                          for k, v in row.items()} for row in csv.DictReader(fh)]
@@ -189,6 +239,18 @@ def main():
         return
     rheoflow.run(None, ["solver.cells=10"])  # import FiPy once, outside the timings
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.cylindrical:
+        rows = cylindrical_rows(args.repeat)
+        with open(args.out / "exact_cylindrical.csv", "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+        for r in rows:
+            print(f"{r['scene']:>44} {r['method']:>22} {r['time_s']:8.4f} s {r['linear_solves']:4d} solves  "
+                  f"L2 {r['l2_error']:.2e}  R_c {r['band_centre']:.5f} m  W {r['band_width']:.5f} m  "
+                  f"converged {r['converged']}")
+        split_bottom_study()
+        return
     tables = {name: measure(name, args.repeat) for name in SCENES}
     if args.heap:
         tables["heap"] = heap_rows(args.repeat)

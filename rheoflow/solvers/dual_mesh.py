@@ -1,5 +1,6 @@
-"""P1 elements on the dual triangulation of a 2-D Cartesian finite-volume grid: the discretisation of the
-exact yield-stress solve in 2-D (docs/numerics.md, "Exact yield stress"; docs/physics.md section 4b).
+"""P1 elements on the dual triangulation of a 2-D finite-volume grid: the discretisation of the exact
+yield-stress solve in 2-D (docs/numerics.md, "Exact yield stress"; docs/physics.md section 4b), Cartesian
+or cylindrical ``(r, z)``.
 
 The exact solve needs a discrete problem that is a convex minimisation, so that its minimiser has compact
 rigid zones; the finite-volume face gradient is not the gradient of a discrete energy (its tangential part
@@ -31,6 +32,11 @@ The stationarity condition is ``R(u) = -G^T (w lam) + f V = 0`` with ``lam_T`` t
 triangle ``T`` (the law's: ``(tau_y + eta_rate |g|) g/|g|``, or ``|lam| <= tau_y`` where ``g = 0``):
 the same ``R = divergence(lam) + force`` form as the FV balance, so :class:`rheoflow.solvers.exact.
 ProximalSystem` drives either discretisation.
+
+In cylindrical coordinates (the split-bottom cell, physics.md 4b) the unknown is ``omega = u/r`` at the
+same nodes, the strain rate ``g_T = r_T grad omega_T`` (``(r d(u/r)/dr, du/dz)``, ``r_T`` the radius of
+the triangle's centroid) and the weight ``w_T r_T``; wall nodes carry ``u_wall/r`` (on the axis its limit),
+the load is ``f r^2 V_i``, and the axis (no flux) gets mirror nodes like a symmetry plane.
 """
 from __future__ import annotations
 
@@ -50,7 +56,7 @@ def _unloaded(problem, k, at, axes) -> bool:
 
 
 def unsupported(problem) -> str | None:
-    """Why this discretisation cannot take ``problem`` (None if it can): 2-D Cartesian, each side a wall
+    """Why this discretisation cannot take ``problem`` (None if it can): 2-D (Cartesian or (r, z)), each side a wall
     or a free side."""
     if problem.dimension != 2:
         return "it is for 2-D problems"

@@ -41,6 +41,10 @@ multiplier), then updates at the last until the defect is below ``rtol`` or the 
 u-steps by :class:`EnergyNewton`, whose line search is on the convex energy. Where that fails the FV path following
 below is the answer (``method = "path following"``): regularised Newton to the vanishing-regularisation
 limit, whose rigid faces are those whose strain rate scales with eps.
+
+Cylindrical scenes (docs/physics.md 4b): both operators carry the strain rate ``gd = r grad omega`` of the
+unknown ``omega = u/r`` (:func:`strain_stretch`), so ``lam`` is the physical stress and the same proximal
+map applies: the annulus on :class:`FaceFluxes`, the split-bottom cell on the dual mesh in ``(r, z)``.
 """
 from __future__ import annotations
 
@@ -523,7 +527,7 @@ def solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear=None, 
 
 def dual_mesh_of(disc):
     """The :class:`~rheoflow.solvers.dual_mesh.DualMesh` of ``disc``'s problem (built once, kept on
-    ``disc``), or None where it does not apply (1-D, cylindrical, stress or Robin sides)."""
+    ``disc``), or None where it does not apply (1-D, stress or Robin sides)."""
     from .dual_mesh import DualMesh, unsupported
 
     if "_dual_mesh" not in disc.__dict__:
