@@ -1,6 +1,7 @@
 """The dual-mesh P1 problem of the exact 2-D solve (rheoflow/solvers/dual_mesh.py; docs/physics.md section
 4b): its balance is the gradient of the convex energy, its Jacobian the balance's derivative, and its
-stiffness the FV scheme's five-point Laplacian away from the walls and the free surface."""
+stiffness the FV scheme's five-point Laplacian away from the walls and the free surface; the first two
+also in the split-bottom cell's (r, z)."""
 from pathlib import Path
 
 import numpy as np
@@ -21,23 +22,42 @@ def heap_problem(cells=(8, 10)):
     return geometry.problem_at(law, list(cells), 22.6, cfg.geometry.params.width), law
 
 
+SPLIT = HEAP.parents[1] / "split_bottom" / "mu_i_fenistein.yaml"
+
+
+def split_bottom_problem(cells=(10, 6)):
+    """The split-bottom cell in (r, z) (physics.md 4b, cylindrical): the unknown omega, d_T = r_T grad omega_T."""
+    cfg = load_config(SPLIT, [f"solver.cells={list(cells)}"])
+    law = cfg.build_rheology()
+    return cfg.geometry.cls(cfg.geometry.params, cfg.material).problem(law, list(cells)), law
+
+
 @pytest.fixture(scope="module")
 def state():
-    problem, law = heap_problem()
+    return _state(*heap_problem())
+
+
+@pytest.fixture(scope="module")
+def split_state():
+    return _state(*split_bottom_problem(), scale=1.0)
+
+
+def _state(problem, law, scale=0.05):
     op = DualMesh(problem)
     prox = ProximalSystem(op, law)
     rng = np.random.default_rng(1)
     # a multiplier and a velocity that leave some triangles rigid and yield the others
     level = prox.level(1e-3 * law.material.shear_rate_scale)
     level = Multiplier(law, level.r, 0.8 * prox.tau_y * rng.uniform(-1, 1, (2, op.n_elements)), level.scale)
-    u = 0.05 * rng.uniform(0, 1, op.n_cells)
+    u = scale * rng.uniform(0, 1, op.n_cells)
     q, _, _, yielded = prox.project(level, op.gradient(u))
     assert 0 < yielded.sum() < len(yielded)
     return problem, op, prox, level, u
 
 
-def test_the_balance_is_minus_the_gradient_of_the_energy(state):
-    _, op, prox, level, u = state
+@pytest.mark.parametrize("scene", ["state", "split_state"])
+def test_the_balance_is_minus_the_gradient_of_the_energy(scene, request):
+    _, op, prox, level, u = request.getfixturevalue(scene)
     R = prox.residual(u, level)
     rng = np.random.default_rng(2)
     for _ in range(3):
@@ -47,8 +67,9 @@ def test_the_balance_is_minus_the_gradient_of_the_energy(state):
         assert slope == pytest.approx(-R @ v, rel=1e-5)
 
 
-def test_the_jacobian_is_the_derivative_of_the_balance(state):
-    _, op, prox, level, u = state
+@pytest.mark.parametrize("scene", ["state", "split_state"])
+def test_the_jacobian_is_the_derivative_of_the_balance(scene, request):
+    _, op, prox, level, u = request.getfixturevalue(scene)
     _, J = prox.residual_and_jacobian(u, level)
     rng = np.random.default_rng(3)
     v = rng.normal(size=op.n_cells)

@@ -150,3 +150,29 @@ def test_every_yield_stress_law_solves_exactly_on_the_split_bottom_cell(sets):
     assert result.converged and result.attrs["exact_method"] == "multipliers"
     rigid = ~result.fields["yielded"].astype(bool)
     assert rigid.any() and np.all(result.fields["shear_rate"][rigid] == 0.0)
+
+
+def test_annulus_face_operator_jacobian_is_the_derivative_of_its_balance():
+    # FaceFluxes in cylindrical coordinates: d = r_f g, stress weight A r_f^2 (the stretch cancels in J)
+    from rheoflow.geometry.annular_shear import AnnularShear
+    from rheoflow.solvers.exact import FaceFluxes, Multiplier, ProximalSystem
+    from rheoflow.solvers.operators import Discretization
+
+    cfg = load_config({"rheology": {"model": "mu_i"}, "geometry": {
+        "kind": "annular_shear", "inner_radius": RI, "outer_radius": RO, "pressure": P, "inner_wall_velocity": 0.01}})
+    law = cfg.build_rheology()
+    problem = AnnularShear(cfg.geometry.params, cfg.material).problem(law, [12])
+    op = FaceFluxes(Discretization.build(problem))
+    prox = ProximalSystem(op, law)
+    rng = np.random.default_rng(4)
+    level = prox.level(1e-3 * law.material.shear_rate_scale)
+    level = Multiplier(law, level.r, 0.8 * prox.tau_y * rng.uniform(-1, 1, (1, len(level.r))), level.scale)
+    u = 0.003 * rng.uniform(0, 1, op.n_cells)  # r |d| ~ tau_y: some faces yield, some not
+    assert np.allclose(op.gradient(u)[0, 1:-1], op.disc.metric.stretch_face[1:-1] * np.diff(u) / (RO - RI) * 12)
+    _, yielded = prox.project(level, op.gradient(u))[2:]
+    assert 0 < yielded.sum() < len(yielded)
+    _, J = prox.residual_and_jacobian(u, level)
+    v = rng.normal(size=op.n_cells)
+    h = 1e-7 * np.linalg.norm(u) / np.linalg.norm(v)
+    fd = (prox.residual(u + h * v, level) - prox.residual(u - h * v, level)) / (2 * h)
+    assert np.linalg.norm(J @ v - fd) < 1e-5 * np.linalg.norm(fd)

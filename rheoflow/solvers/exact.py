@@ -114,8 +114,10 @@ class FaceFluxes:
     ``sum_f D (A w/s) n.lam + force`` (and a Robin side's ``-robin u``), ``A w/s`` the face weight of the
     stress (``A r^2`` in cylindrical coordinates: the torque ``r^2 tau`` is what each face carries), so that
     ``lam`` is the law's stress and ``|lam| <= tau_y`` its yield criterion in every coordinate system.
-    In 1-D the balance is the gradient of the discrete energy ``sum_f (A w/s) h_f [Phi(|d|) +
-    tau_y |d|] - force.u`` (the annulus: ``int [Phi + tau_y |gd|] r dr``, physics.md section 4).
+    In 1-D the balance is minus the gradient of the discrete energy ``sum_f (A w/s^2) h_f [Phi(|d|) +
+    tau_y |d|] - force.u``, ``h_f`` the distance of the face's cell centres (the annulus: ``A r_f h_f``,
+    i.e. ``int [Phi + tau_y |gd|] r dr``; physics.md 4b); ``weights`` (``A w/s``) only scale the
+    compatibility defect here (the 1-D route does not search on the energy: not ``variational``).
     :class:`~rheoflow.solvers.dual_mesh.DualMesh` is the 2-D one, with the same interface."""
 
     def __init__(self, disc):
