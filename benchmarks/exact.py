@@ -13,7 +13,8 @@ Newton on the FV one), and the h_max/W grid study of the exact solve (18 x 20 ..
 ``--cylindrical`` adds the cylindrical scenes (docs/cylindrical.md): the annular cell (mu(I) config, 200
 cells; Bingham tau_i = 2 tau_y) against its quadrature, and the split-bottom config (112 x 48), exact
 against the shipped regularised config, band centre and width side by side, with a grid study of both
-(``exact_cylindrical.csv``, no figure). Absolute times drift on a shared machine; compare within one run.
+(``exact_cylindrical.csv``; ``docs/figures/split_bottom_exact.png``: surface profiles and the exact solve's
+zones). Absolute times drift on a shared machine; compare within one run.
 """
 from __future__ import annotations
 
@@ -188,7 +189,7 @@ ANNULI = {"annulus mu(I) couette, 200 cells": (CONFIGS / "annular_shear" / "mu_i
 def cylindrical_rows(repeat, split_cells=(112, 48)):
     """The cylindrical scenes: exact against the shipped regularised config, same run. Annulus: relative
     L2 error against the quadrature; split bottom: band centre and width (no exact reference)."""
-    load = rheoflow.config.load_config
+    from rheoflow.config import load_config as load
     rows = []
     for name, (path, sets) in ANNULI.items():
         for method, extra in (("exact", ["rheology.regularization.kind=none"]), ("regularised (shipped)", [])):
@@ -207,7 +208,7 @@ def cylindrical_rows(repeat, split_cells=(112, 48)):
 
 def split_bottom_study(grids=((28, 12), (56, 24), (112, 48), (224, 96))):
     """Band centre and width of the exact solve under grid refinement, beside the shipped regularised ones."""
-    load = rheoflow.config.load_config
+    from rheoflow.config import load_config as load
     path = CONFIGS / "split_bottom" / "mu_i_fenistein.yaml"
     print(f"{'grid':>10} {'exact R_c':>10} {'W':>8} {'t':>6} {'reg R_c':>9} {'W':>8} {'t':>6}  [mm, s]")
     for cells in grids:
@@ -218,6 +219,43 @@ def split_bottom_study(grids=((28, 12), (56, 24), (112, 48), (224, 96))):
               f"{1e3 * ex.diagnostics['band_width']:8.3f} {t_ex:6.2f} {1e3 * re.diagnostics['band_centre']:9.3f} "
               f"{1e3 * re.diagnostics['band_width']:8.3f} {t_re:6.2f}  ({ex.attrs['exact_method']}, "
               f"{ex.iterations} Newton, {ex.attrs['multiplier_updates']} updates; reg {re.attrs['linear_solves']} solves)")
+
+
+def split_bottom_figure(path, cells=(112, 48)):
+    """``docs/figures/split_bottom_exact.png``: the surface omega/Omega of the exact and the regularised
+    solve, and the exact solve's zones in (r, z): turning rigidly with the disc, at rest, sheared."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+
+    from rheoflow.config import load_config as load
+    config = CONFIGS / "split_bottom" / "mu_i_fenistein.yaml"
+    grid = f"solver.cells=[{cells[0]}, {cells[1]}]"
+    ex = rheoflow.run(load(config, ["rheology.regularization.kind=none", grid]))
+    reg = rheoflow.run(load(config, [grid]))
+    r, z = 1e3 * ex.mesh["r"], 1e3 * ex.mesh["z"]
+    omega = ex.config["geometry"]["disc_angular_velocity"]
+    fig, (a, b) = plt.subplots(2, 1, figsize=(6.4, 5.6), gridspec_kw={"height_ratios": [1, 1.1]})
+    for res, style, label in ((reg, "-", "regularised (eps 1e-6 sqrt(g/d))"), (ex, "--", "exact (kind: none)")):
+        a.plot(r, res.u[:, -1] / ex.mesh["r"] / omega, style, label=label)
+    a.axvline(1e3 * ex.config["geometry"]["disc_radius"], color="0.6", lw=0.8, label="disc edge R_s")
+    a.set_xlim(70, 110)
+    a.set_xlabel("r [mm]")
+    a.set_ylabel("surface omega / Omega [-]")
+    a.set_title(f"split bottom, H = 30 mm, {cells[0]} x {cells[1]}: surface angular velocity", fontsize=10)
+    a.legend(fontsize=8)
+    w = ex.u / ex.mesh["r"][:, None] / omega
+    zone = np.where(ex.fields["yielded"].astype(bool), 1, np.where(w == 0.0, 0, 2))
+    cmap = ListedColormap(["#d9d9d9", "#d62728", "#1f77b4"])
+    b.pcolormesh(r, z, zone.T, cmap=cmap, vmin=-0.5, vmax=2.5, shading="nearest")
+    b.set_xlabel("r [mm]")
+    b.set_ylabel("z [mm]")
+    b.set_title("exact solve: at rest (grey), sheared (red), turning with the disc (blue)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
 
 
 def main():
@@ -250,6 +288,7 @@ def main():
                   f"L2 {r['l2_error']:.2e}  R_c {r['band_centre']:.5f} m  W {r['band_width']:.5f} m  "
                   f"converged {r['converged']}")
         split_bottom_study()
+        split_bottom_figure(Path(__file__).resolve().parents[1] / "docs" / "figures" / "split_bottom_exact.png")
         return
     tables = {name: measure(name, args.repeat) for name in SCENES}
     if args.heap:
