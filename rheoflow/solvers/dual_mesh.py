@@ -1,5 +1,6 @@
-"""P1 elements on the dual triangulation of a 2-D Cartesian finite-volume grid: the discretisation of the
-exact yield-stress solve in 2-D (docs/numerics.md, "Exact yield stress"; docs/physics.md section 4b).
+"""P1 elements on the dual triangulation of a 2-D finite-volume grid: the discretisation of the exact
+yield-stress solve in 2-D (docs/numerics.md, "Exact yield stress"; docs/physics.md section 4b), Cartesian
+or cylindrical ``(r, z)``.
 
 The exact solve needs a discrete problem that is a convex minimisation, so that its minimiser has compact
 rigid zones; the finite-volume face gradient is not the gradient of a discrete energy (its tangential part
@@ -31,13 +32,18 @@ The stationarity condition is ``R(u) = -G^T (w lam) + f V = 0`` with ``lam_T`` t
 triangle ``T`` (the law's: ``(tau_y + eta_rate |g|) g/|g|``, or ``|lam| <= tau_y`` where ``g = 0``):
 the same ``R = divergence(lam) + force`` form as the FV balance, so :class:`rheoflow.solvers.exact.
 ProximalSystem` drives either discretisation.
+
+In cylindrical coordinates (the split-bottom cell, physics.md 4b) the unknown is ``omega = u/r`` at the
+same nodes, the strain rate ``g_T = r_T grad omega_T`` (``(r d(u/r)/dr, du/dz)``, ``r_T`` the radius of
+the triangle's centroid) and the weight ``w_T r_T``; wall nodes carry ``u_wall/r`` (on the axis its limit),
+the load is ``f r^2 V_i``, and the axis (no flux) gets mirror nodes like a symmetry plane.
 """
 from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
 
-from ..problem import Cartesian
+from ..problem import Cylindrical
 
 _TINY = 1e-300
 
@@ -50,10 +56,10 @@ def _unloaded(problem, k, at, axes) -> bool:
 
 
 def unsupported(problem) -> str | None:
-    """Why this discretisation cannot take ``problem`` (None if it can): 2-D Cartesian, each side a wall
+    """Why this discretisation cannot take ``problem`` (None if it can): 2-D (Cartesian or (r, z)), each side a wall
     or a free side."""
-    if problem.dimension != 2 or not isinstance(problem.coordinates, Cartesian):
-        return "it is for 2-D Cartesian problems"
+    if problem.dimension != 2:
+        return "it is for 2-D problems"
     names = [a.name for a in problem.axes]
     for k, axis in enumerate(names):
         for end in ("min", "max"):
@@ -97,9 +103,12 @@ class DualMesh:
         Y, Z = np.meshgrid(*coords, indexing="ij")
         iy, iz = np.meshgrid(*ids, indexing="ij")
         node = np.where((iy >= 0) & (iz >= 0), iy + iz * ny, -1)  # FiPy order: y fastest
-        # wall values at the wall nodes: each wall side's value, averaged where two walls meet
+        # wall values at the wall nodes: each wall side's value, averaged where two walls meet; in
+        # cylindrical coordinates of the unknown omega = u/r, on the axis its limit u(r)/r at r = 1e-9 R
+        cylindrical = isinstance(problem.coordinates, Cylindrical)
+        radius = np.maximum(Y, 1e-9 * ay.faces[-1]) if cylindrical else np.ones(Y.shape)
         value, count = np.zeros(Y.shape), np.zeros(Y.shape)
-        point = {ay.name: Y, az.name: Z}
+        point = {ay.name: radius if cylindrical else Y, az.name: Z}
         for k, axis in enumerate((ay, az)):
             for end, at in (("min", 0), ("max", -1)):
                 bc = spec.boundaries[f"{axis.name}_{end}"]
@@ -111,7 +120,7 @@ class DualMesh:
                 else:
                     on[:, at] = True
                 v = bc.evaluate(bc.value, {n: c[on] for n, c in point.items()}, int(on.sum()))
-                value[on] += v
+                value[on] += v / radius[on]
                 count[on] += 1
         value = np.where(count > 0, value / np.maximum(count, 1), 0.0)
 
@@ -133,8 +142,13 @@ class DualMesh:
             b = np.zeros((len(A), 3, 2))
             b[:, 0, 0], b[:, 1, 0] = -sy / hy, sy / hy
             b[:, 0, 1], b[:, 2, 1] = -sz / hz, sz / hz
+            w = hy * hz / 4
+            if cylindrical:  # d_T = r_T grad omega_T, weight |T| r_T (r dr dz), r_T the centroid's radius
+                r_T = (2 * coords[0][ca] + coords[0][ca + sy]) / 3
+                b *= r_T[:, None, None]
+                w = w * r_T
             tri_b.append(b)
-            tri_w.append(hy * hz / 4)
+            tri_w.append(w)
             tri_P.append(P)
         flat = np.concatenate(tri_nodes)  # (m, 3) indices into the node grid
         self.b = np.concatenate(tri_b)  # (m, 3, 2): g_T = sum_a b[T, a] u_a
@@ -154,8 +168,9 @@ class DualMesh:
         vals = np.concatenate([self.b[..., k][known] for k in range(2)])
         self.G = sp.csr_matrix((vals, (rows, cols)), shape=(2 * m, self.n_cells))
         self.Gt = self.G.T.tocsr()
-        self.force = np.broadcast_to(np.asarray(problem.body_force, float) * np.outer(
-            ay.widths, az.widths).ravel(order="F"), (self.n_cells,)).copy()
+        load = np.outer(ay.widths * (ay.centres**2 if cylindrical else 1.0), az.widths)  # f u r dr dz = f r^2 omega
+        self.force = np.broadcast_to(np.asarray(problem.body_force, float) * load.ravel(order="F"),
+                                     (self.n_cells,)).copy()
         e = np.nonzero(known)[0]
         self.incidence = sp.csr_matrix((np.ones(len(e)), (self.nodes[known], e)), shape=(self.n_cells, m))
         # the stiffness pattern: per triangle the 3 x 3 block of its known nodes, summed into CSC
@@ -200,34 +215,42 @@ class DualMesh:
         return float(np.finfo(float).eps * np.linalg.norm(abs(self.Gt) @ (self.weights * r * spread).ravel()))
 
     def rigid_velocity(self, u, strain):
-        """``u`` with each rigid zone at its one velocity: the nodes joined by triangles of zero strain
-        rate (``strain``) share a value in the exact discrete solution, which the iterative solve meets
-        to its tolerance only (heap: 1e-10 of the flow). A zone touching walls of one velocity takes it,
-        a free plug the mean of its nodes; a zone between walls of different velocities is left."""
-        from scipy.sparse.csgraph import connected_components
-
+        """``u`` with each rigid zone at its one velocity (:func:`rigid_zones_at_rest`): the nodes joined
+        by triangles of zero strain rate (``strain``)."""
         rigid = np.linalg.norm(strain, axis=0) == 0
-        v = self._vertex[rigid]
-        n = len(self._vertex_value)
-        edges = sp.csr_matrix((np.ones(2 * len(v)), (np.concatenate([v[:, 0], v[:, 0]]),
-                                                     np.concatenate([v[:, 1], v[:, 2]]))), shape=(n, n))
-        _, label = connected_components(edges, directed=False)
-        touched = np.zeros(n, bool)
-        touched[v.ravel()] = True
-        out = np.array(u, float)
-        cells = np.arange(self.n_cells)
-        for zone in np.unique(label[touched]):
-            members = np.flatnonzero((label == zone) & touched)
-            walls, free = members[members >= self.n_cells], members[members < self.n_cells]
-            if len(walls):
-                values = self._vertex_value[walls]
-                if np.ptp(values) <= 1e-12 * np.max(np.abs(values), initial=0.0):
-                    out[cells[free]] = values[0]
-            elif len(free):
-                out[free] = np.mean(out[free])
-        return out
+        return rigid_zones_at_rest(u, self._vertex[rigid], self._vertex_value)
 
     def cell_shear_rate(self, u, strain):
         """Per cell, the weighted mean strain rate ``|d|`` of the triangles at its node."""
         w = self.incidence @ self.weights
         return (self.incidence @ (self.weights * np.linalg.norm(strain, axis=0))) / np.maximum(w, _TINY)
+
+
+def rigid_zones_at_rest(u, elements, vertex_value):
+    """``u`` with each rigid zone at its one velocity. ``elements`` (m, k) lists the vertices of each rigid
+    element (a triangle, or a face's two cells): vertices ``< n`` are the unknowns, the others wall points
+    of value ``vertex_value[v]`` (``n = len(u)``; NaN for the unknowns). Vertices joined by elements of zero
+    strain rate share a value in the exact discrete solution, which the iterative solve meets to its
+    tolerance only (heap: 1e-10 of the flow). A zone touching walls of one velocity takes it, a free plug
+    the mean of its nodes; a zone between walls of different velocities is left."""
+    from scipy.sparse.csgraph import connected_components
+
+    n_cells, n = len(u), len(vertex_value)
+    v = np.asarray(elements, int).reshape(len(elements), -1)
+    rows = np.repeat(v[:, 0], v.shape[1] - 1)
+    cols = v[:, 1:].ravel()
+    edges = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, n))
+    _, label = connected_components(edges, directed=False)
+    touched = np.zeros(n, bool)
+    touched[v.ravel()] = True
+    out = np.array(u, float)
+    for zone in np.unique(label[touched]):
+        members = np.flatnonzero((label == zone) & touched)
+        walls, free = members[members >= n_cells], members[members < n_cells]
+        if len(walls):
+            values = vertex_value[walls]
+            if np.ptp(values) <= 1e-12 * np.max(np.abs(values), initial=0.0):
+                out[free] = values[0]
+        elif len(free):
+            out[free] = np.mean(out[free])
+    return out
