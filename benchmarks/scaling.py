@@ -10,13 +10,16 @@ Each size runs in a fresh interpreter (``subprocess``), which reports:
 - wall time of ``rheoflow.run`` (config to result, no file written; after an untimed warm-up run on
   8 x 8 cells that pays the imports), nonlinear iterations and linear
   solves, Q*, and the automatic choices the result records (linear solver, grid sequencing);
-- peak memory: the process's maximum resident set size (``resource.getrusage``), interpreter and
-  libraries included, i.e. what the machine must hold.
+- CPU time of the run (``time.process_time``: on a shared machine it drifts less than the wall time);
+- peak memory: the process's maximum resident set size (``resource.getrusage``: Linux counts it in KiB,
+  so the tables give MiB = 2^20 bytes), interpreter and libraries included, i.e. what the machine must
+  hold. The goals' "GB" are read both ways: 1 GB = 954 MiB (10^9 bytes) or 1024 MiB (1 GiB).
 
-Two configurations side by side, interleaved size by size: ``default`` (rheoflow's defaults:
-``solver.linear_solver: auto``, ``solver.sequencing: auto``) and ``direct`` (``linear_solver: superlu``,
-``sequencing: false``: every continuation level on the finest grid, the cost before issue 14), the
-latter up to ``--baseline-max`` cells. Printed: one table, the exponent ``p`` of time ~ cells^p fitted
+Three configurations side by side, interleaved size by size: ``default`` (rheoflow's defaults:
+``solver.linear_solver: auto``, ``solver.sequencing: auto``), ``lu`` (the same with ``auto`` never
+choosing ``cholmod_gmres``, as without cvxopt installed: SuperLU beyond the band) and ``direct``
+(``linear_solver: superlu``, ``sequencing: false``: every continuation level on the finest grid, the
+cost before issue 14), the last up to ``--baseline-max`` cells. Printed: one table, the exponent ``p`` of time ~ cells^p fitted
 from 144 x 160 up, and the goal ratios (576 x 640 against 144 x 160; one million cells). ``--write``
 also writes ``docs/scaling.md`` with the table, a CSV and a log-log figure beside it in
 ``docs/performance/``. The machine is shared: absolute times drift, compare rows of one run.
@@ -34,18 +37,21 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "heap" / "jop2006_fig3.yaml"
 GRIDS = [(36, 40), (72, 80), (144, 160), (288, 320), (576, 640), (1000, 1000)]
-CONFIGS = {"default": [], "direct": ["solver.linear_solver=superlu", "solver.sequencing=false"]}
+CONFIGS = {"default": [], "lu": [], "direct": ["solver.linear_solver=superlu", "solver.sequencing=false"]}
+PATCHES = {"lu": "rheoflow.solvers.linear.Auto.CHOLMOD_FROM = None"}  # auto as without cvxopt
 CHILD = r"""
 import json, resource, sys, time
 import rheoflow
+import rheoflow.solvers.linear
 spec = json.loads(sys.argv[1])
+exec(spec["patch"])
 small = [o for o in spec["overrides"] if not o.startswith("solver.cells")] + ["solver.cells=[8, 8]"]
 rheoflow.run(spec["config"], small)  # warm-up: imports and first-use costs, not timed
-start = time.perf_counter()
+start, cpu = time.perf_counter(), time.process_time()
 r = rheoflow.run(spec["config"], spec["overrides"])
-elapsed = time.perf_counter() - start
+elapsed, cpu = time.perf_counter() - start, time.process_time() - cpu
 print("@@scaling@@" + json.dumps({
-    "time": elapsed, "converged": bool(r.converged), "iterations": int(r.attrs.get("iterations", r.iterations)),
+    "time": elapsed, "cpu": cpu, "converged": bool(r.converged), "iterations": int(r.attrs.get("iterations", r.iterations)),
     "linear_solves": int(r.attrs.get("total_linear_solves", r.attrs.get("linear_solves", 0))),
     "Q_star": float(r.diagnostics["Q_star"]), "linear_solver": str(r.attrs.get("linear_solver", "")),
     "sequencing": str(r.attrs.get("sequencing", "")),
@@ -53,10 +59,10 @@ print("@@scaling@@" + json.dumps({
 """
 
 
-def run_size(cells, extra, timeout):
+def run_size(cells, extra, timeout, patch=""):
     overrides = [f"solver.cells=[{cells[0]}, {cells[1]}]", "geometry.depth=0.07526", "solver.progress=false",
                  *extra]
-    spec = json.dumps({"config": str(CONFIG), "overrides": overrides})
+    spec = json.dumps({"config": str(CONFIG), "overrides": overrides, "patch": patch})
     try:
         out = subprocess.run([sys.executable, "-c", CHILD, spec], capture_output=True, text=True,
                              timeout=timeout, cwd=ROOT)
@@ -80,15 +86,16 @@ def exponent(rows):
 
 
 def table(results) -> list[str]:
-    lines = ["| configuration | grid (full width) | cells | time [s] | iterations | linear solves | peak memory [MB] "
-             "| Q* | linear solver, sequencing |", "|---|---|---:|---:|---:|---:|---:|---:|---|"]
+    lines = ["| configuration | grid (full width) | cells | time [s] | CPU [s] | iterations | linear solves "
+             "| peak memory [MiB] | Q* | linear solver, sequencing |", "|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
     for name, rows in results.items():
         for r in rows:
             grid = f"{r['grid'][0]} x {r['grid'][1]}"
             if "failed" in r:
-                lines.append(f"| {name} | {grid} | {r['cells']} | failed: {r['failed']} | | | | | |")
+                lines.append(f"| {name} | {grid} | {r['cells']} | failed: {r['failed']} | | | | | | |")
                 continue
-            lines.append(f"| {name} | {grid} | {r['cells']} | {r['time']:.2f} | {r['iterations']} | "
+            cpu = f"{r['cpu']:.2f}" if "cpu" in r else ""
+            lines.append(f"| {name} | {grid} | {r['cells']} | {r['time']:.2f} | {cpu} | {r['iterations']} | "
                          f"{r['linear_solves']} | {r['peak_mb']:.0f} | {r['Q_star']:.6f} | "
                          f"{_solver(r['linear_solver'])}; {_grids(r['sequencing'])} |")
     return lines
@@ -96,7 +103,8 @@ def table(results) -> list[str]:
 
 def _solver(text):
     """The linear solver in a word (``auto: SuperLU``): the full description is in the CSV."""
-    words = [w for k, w in (("banded", "banded LU"), ("splu", "SuperLU"), ("gmres", "GMRES")) if k in text]
+    words = [w for k, w in (("banded", "banded LU"), ("splu", "SuperLU"), ("CHOLMOD", "CHOLMOD-GMRES"),
+                            ("pyamg", "AMG-GMRES"), ("spilu", "ILU-GMRES")) if k in text]
     return ("auto: " if text.startswith("auto") else "") + (" + ".join(words) or text)
 
 
@@ -113,18 +121,21 @@ def goals(results) -> list[str]:
         line = f"- {name}: exponent p = {exponent(rows):.2f} (time ~ cells^p from 144 x 160 up)"
         if (144, 160) in by and (576, 640) in by:
             a, b = by[144, 160], by[576, 640]
-            line += (f"; 576 x 640 / 144 x 160 = {b['time'] / a['time']:.1f}x the time (goal <= 20x), "
-                     f"{b['peak_mb']:.0f} MB (goal < 1024)")
+            cpu = (f", {b['cpu'] / a['cpu']:.1f}x the CPU time" if "cpu" in a and "cpu" in b else "")
+            line += (f"; 576 x 640 / 144 x 160 = {b['time'] / a['time']:.1f}x the time{cpu} (goal <= 20x), "
+                     f"{b['peak_mb']:.0f} MiB (goal < 1 GB: 954 MiB = 10^9 bytes)")
         if (1000, 1000) in by:
             m = by[1000, 1000]
-            line += f"; 1000 x 1000: {m['time']:.1f} s (goal < 60 s), {m['peak_mb']:.0f} MB (goal < 2048)"
+            line += (f"; 1000 x 1000: {m['time']:.1f} s (goal < 60 s), {m['peak_mb']:.0f} MiB = "
+                     f"{m['peak_mb'] * 1.048576:.0f} MB (goal < 2 GB: 1907 MiB = 2 10^9 bytes, 2048 MiB = 2 GiB)")
         out.append(line)
-    both = [(a["Q_star"], b["Q_star"]) for a in results.get("default", []) for b in results.get("direct", [])
-            if a["grid"] == b["grid"] and "time" in a and "time" in b]
-    if both:
-        worst = max(abs(a - b) / abs(b) for a, b in both)
-        out.append(f"- Q* of default against direct on the {len(both)} grids both ran: largest relative "
-                   f"difference {worst:.1e} (the same discrete solution to the solver tolerance)")
+    for other in [n for n in results if n != "default"]:
+        both = [(a["Q_star"], b["Q_star"]) for a in results.get("default", []) for b in results[other]
+                if a["grid"] == b["grid"] and "time" in a and "time" in b]
+        if both:
+            worst = max(abs(a - b) / abs(b) for a, b in both)
+            out.append(f"- Q* of default against {other} on the {len(both)} grids both ran: largest relative "
+                       f"difference {worst:.1e} (the same discrete solution to the solver tolerance)")
     return out
 
 
@@ -149,7 +160,7 @@ def figure(results, path: Path):
     ax.set_ylabel("wall time of rheoflow.run [s]")
     ax.set_title("Heap, Jop et al. 2006 Fig. 3: cost")
     am.set_xlabel("cells (full width, n_y x n_z)")
-    am.set_ylabel("peak resident memory [MB]")
+    am.set_ylabel("peak resident memory [MiB]")
     am.set_title("peak memory of the process")
     for a in (ax, am):
         a.grid(True, which="both", alpha=0.3)
@@ -184,10 +195,10 @@ def main(argv=None) -> int:
         for name, extra in CONFIGS.items():
             if name == "direct" and cells > args.baseline_max:
                 continue
-            row = {"grid": grid, "cells": cells, **run_size(grid, extra, args.timeout)}
+            row = {"grid": grid, "cells": cells, **run_size(grid, extra, args.timeout, PATCHES.get(name, ""))}
             results[name].append(row)
             print(f"{name:8s} {grid[0]:>4} x {grid[1]:<4} " + (f"{row['time']:8.2f} s  {row['linear_solves']:3d} "
-                  f"solves  {row['peak_mb']:6.0f} MB  Q* {row['Q_star']:.8f}" if "time" in row
+                  f"solves  {row['peak_mb']:6.0f} MiB  Q* {row['Q_star']:.8f}" if "time" in row
                   else row["failed"]), file=sys.stderr, flush=True)
     lines = table(results)
     print("\n".join(lines))
@@ -206,12 +217,12 @@ def write(results, lines):
     (docs / "performance" / "scaling_heap.json").write_text(json.dumps(results, indent=1) + "\n")
     with open(docs / "performance" / "scaling_heap.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["configuration", "n_y", "n_z", "cells", "time_s", "iterations", "linear_solves", "peak_mb",
+        w.writerow(["configuration", "n_y", "n_z", "cells", "time_s", "cpu_s", "iterations", "linear_solves", "peak_mib",
                     "Q_star", "linear_solver", "sequencing"])
         for name, rows in results.items():
             for r in rows:
                 if "time" in r:
-                    w.writerow([name, *r["grid"], r["cells"], f"{r['time']:.3f}", r["iterations"],
+                    w.writerow([name, *r["grid"], r["cells"], f"{r['time']:.3f}", f"{r.get('cpu', float('nan')):.3f}", r["iterations"],
                                 r["linear_solves"], f"{r['peak_mb']:.0f}", repr(r["Q_star"]), r["linear_solver"],
                                 r["sequencing"]])
     figure(results, docs / "performance" / "scaling_heap.png")
@@ -220,12 +231,19 @@ def write(results, lines):
             f"{platform.machine()}, {os.cpu_count()} cores, shared with other jobs (absolute times drift; "
             "compare rows of one table). Scene: configs/heap/jop2006_fig3.yaml, fixed depth W; grids over the "
             "full width (the half channel is solved). `default` is rheoflow's defaults (`solver.linear_solver: "
-            "auto`, `solver.sequencing: auto`), `direct` every continuation level on the finest grid with "
-            "SuperLU (the cost before issue 14). Peak memory is the process's maximum resident set size.", "",
+            "auto`, `solver.sequencing: auto`; with cvxopt installed, `auto` takes `cholmod_gmres` beyond the "
+            "band), `lu` the same without `cholmod_gmres` (SuperLU beyond the band, as without cvxopt), "
+            "`direct` every continuation level on the finest grid with SuperLU (the cost before issue 14). "
+            "CPU is the process's CPU time of the run (less sensitive to the machine's other jobs than the "
+            "wall time). Peak memory is the process's maximum resident set size (`ru_maxrss`, KiB on Linux), "
+            "given in MiB = 2^20 bytes.", "",
             *lines, "", *goals(results), "",
-            "What limits the growth: SuperLU's factorisation, whose fill grows faster than the grid, and "
-            "the finest grid's Newton steps (10-12 with grid sequencing, 24-28 without); AMG-preconditioned "
-            "GMRES was slower than the LU at every size measured (docs/numerics.md, linear solvers).", "",
+            "What limits the growth: the finest grid's Newton steps (10-12 with grid sequencing, 24-28 "
+            "without), each a factorisation whose cost grows faster than the grid (SuperLU's LU for the "
+            "damped first steps; CHOLMOD's Cholesky of the symmetric part as GMRES preconditioner for the "
+            "full steps, where Eisenstat-Walker forcing terms allow an inexact solve), and as many again for "
+            "the regularisation-error estimate's re-solve at eps/10 on the finest grid "
+            "(docs/performance.md, \"Growth with the grid\"; docs/numerics.md, linear solvers).", "",
             "![time and peak memory against cells](performance/scaling_heap.png)", "",
             "Data: `performance/scaling_heap.csv` (and `.json`, which `--from-json` renders again)."]
     (docs / "scaling.md").write_text("\n".join(head) + "\n")

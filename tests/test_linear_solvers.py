@@ -40,7 +40,8 @@ def test_auto_chooses_by_the_pattern_and_names_its_choice():
     band, _ = _banded(2000, 40, 40)  # 2-D-like: a wide band, cheap enough for the banded LU
     assert Auto().choose(band) == "banded"
     corners = sp.csc_matrix(([1.0, 1.0], ([0, 1999], [1999, 0])), shape=(2000, 2000))
-    assert Auto().choose((band + corners).tocsc()) == "superlu"  # work 2000 * 1999 * 3999 > BAND_WORK
+    wide = Auto().choose((band + corners).tocsc())  # work 2000 * 1999 * 3999 > BAND_WORK
+    assert wide == ("cholmod_gmres" if find_spec("cvxopt") else "superlu")
 
 
 def test_the_automatic_choice_is_recorded_and_keeps_the_answer():
@@ -89,3 +90,61 @@ def test_superlu_keeps_the_ordering_of_a_pattern_and_its_answers():
     empty = sp.csc_matrix((np.array([2.0, 0.0, 3.0]), np.array([0, 1, 2]), np.array([0, 1, 2, 3])), shape=(3, 3))
     with pytest.raises(RuntimeError, match="singular"):  # a zero row stays singular for SuperLU to report
         solver.solve(empty, np.ones(3))
+
+
+needs_cvxopt = pytest.mark.skipif(find_spec("cvxopt") is None, reason="cvxopt (CHOLMOD) not installed")
+
+
+@needs_cvxopt
+def test_cholmod_gmres_reaches_the_forcing_term_and_the_exact_answer():
+    from rheoflow.solvers.linear import CholmodGmres
+
+    solver = CholmodGmres()
+    J, b = _grid_laplacian(30, 1)
+    J = -J  # the Newton matrices' sign: a negative diagonal
+    exact = SuperLU().solve(J, b)
+    x = solver.solve(J, b)  # no forcing term: GMRES to RTOL
+    assert np.linalg.norm(J @ x - b) <= 1e-9 * np.linalg.norm(b)
+    assert np.allclose(x, exact, rtol=0, atol=1e-8 * np.max(np.abs(exact)))
+    solver.forcing = 0.1  # an inexact Newton step: only to a tenth of the residual, in fewer iterations
+    before = solver.iterations
+    loose = solver.solve(J, b)
+    assert np.linalg.norm(J @ loose - b) <= 0.1 * np.linalg.norm(b)
+    assert solver.iterations - before < before
+    solver.forcing = 0  # exact, by SuperLU
+    assert np.array_equal(solver.solve(J, b), SuperLU().solve(J, b)) and solver.fallbacks == 0
+
+
+@needs_cvxopt
+def test_cholmod_gmres_shifts_an_indefinite_symmetric_part_and_falls_back_to_superlu():
+    from rheoflow.solvers.linear import CholmodGmres
+
+    n = 200
+    rng = np.random.default_rng(3)
+    lap = sp.diags([-1.0, 3.0, -1.0], [-1, 0, 1], shape=(n, n))
+    skew = sp.diags([-1.0, 1.0], [-1, 1], shape=(n, n))
+    J = (-(lap + 0.2 * skew)).tocsc()  # a negative definite symmetric part, as the Newton matrices'
+    b = rng.normal(size=n)
+    solver = CholmodGmres()
+    x = solver.solve(J, b)
+    assert np.linalg.norm(J @ x - b) <= 1e-9 * np.linalg.norm(b) and solver.shifted == 0
+    # the (0, 1) pair: symmetric part [[3, 4], [4, 3]] there, indefinite; antisymmetric part 6,
+    # whose row sums shift the diagonal to [[6, 4], [4, 6]]
+    pair = sp.csc_matrix(([5.0 + 6.0, 5.0 - 6.0], ([0, 1], [1, 0])), shape=(n, n))
+    J2 = (J - pair).tocsc()
+    x = solver.solve(J2, b)
+    assert np.linalg.norm(J2 @ x - b) <= 1e-9 * np.linalg.norm(b)
+    assert solver.shifted == 1 and solver.fallbacks == 0
+    mixed = sp.diags(np.where(np.arange(n) % 2, 1.0, -1.0)).tocsc()  # no definite symmetric part at all
+    assert np.allclose(solver.solve(mixed, b), mixed @ b) and solver.fallbacks == 1
+    assert "1 solves by SuperLU" in solver.describe()
+
+
+@needs_cvxopt
+def test_cholmod_gmres_keeps_the_heap_answer():
+    base = {"geometry": {"kind": "heap", "depth": 0.02}, "solver": {"cells": [40, 40], "rtol": 1e-10}}
+    lu = rheoflow.run({**base, "solver": {**base["solver"], "linear_solver": "superlu"}})
+    ch = rheoflow.run({**base, "solver": {**base["solver"], "linear_solver": "cholmod_gmres"}})
+    assert lu.converged and ch.converged and "CHOLMOD" in ch.attrs["linear_solver"]
+    assert ch.diagnostics["Q_star"] == pytest.approx(lu.diagnostics["Q_star"], rel=1e-9)
+    assert np.max(np.abs(ch.u - lu.u)) <= 1e-8 * np.max(np.abs(lu.u))

@@ -67,3 +67,39 @@ def test_auto_sequencing_only_where_it_was_measured_to_pay():
     assert sequencing_pays(heap, System(heap))
     assert not sequencing_pays(split, System(split))  # cylindrical: sequenced, 240 x 96 stalls
     assert not sequencing_pays(ngf, System(ngf))  # coupled fields
+
+
+def test_the_estimate_re_solves_on_the_system_of_the_solve(monkeypatch):
+    from rheoflow.solvers import fipy_steady
+
+    built = []
+    build = fipy_steady.build_system
+    monkeypatch.setattr(fipy_steady, "build_system", lambda problem: built.append(problem.shape) or build(problem))
+    reused = rheoflow.run(_heap([16, 16], sequencing=False))
+    assert reused.diagnostics["regularization_error_levels"] >= 1
+    assert built == [(8, 16)]  # one build: the re-solves at eps/10, ... use the solve's own system
+    monkeypatch.setattr(fipy_steady.FipySteady, "_reused", lambda self, problem: None)
+    fresh = rheoflow.run(_heap([16, 16], sequencing=False))
+    assert len(built) == 1 + 1 + fresh.diagnostics["regularization_error_levels"]
+    assert reused.diagnostics["regularization_error"] == pytest.approx(fresh.diagnostics["regularization_error"],
+                                                                        rel=1e-6)
+
+
+def test_eisenstat_walker_forcing_terms():
+    from rheoflow.solvers.newton import Newton
+
+    class Linear:  # accepts a forcing term, like cholmod_gmres
+        def takes_forcing(self, J):
+            return True
+
+    newton = Newton(type("S", (), {"residual_and_jacobian": None})(), Linear())
+    newton.recent, newton.eta, newton.alpha = [1.0], None, 0.0
+    assert newton.forcing() == 0.0  # the first step of a level: exact
+    newton.alpha = 1.0
+    assert newton.forcing() == Newton.ETA_MAX  # no ratio yet
+    newton.recent += [0.3]  # slow, linear convergence: loose
+    assert newton.forcing() == min(Newton.ETA_MAX, Newton.GAMMA * 0.09)
+    newton.recent += [0.3 * 0.01]  # quadratic: tight
+    assert newton.forcing() == pytest.approx(Newton.GAMMA * 1e-4)
+    newton.alpha = 0.5  # after a damped step: exact again
+    assert newton.forcing() == 0.0

@@ -9,7 +9,9 @@ from rheoflow.threads import default_threads, pinned
 
 
 def _blas_threads():
-    return sorted({lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"})
+    # cvxopt's wheel (solver.linear_solver: cholmod_gmres) bundles a single-threaded OpenBLAS: 1 always
+    return sorted({lib["num_threads"] for lib in threadpool_info()
+                   if lib["user_api"] == "blas" and "cvxopt" not in lib["filepath"]})
 
 
 def test_pinned_limits_the_pool_and_restores_it():

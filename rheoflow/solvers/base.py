@@ -36,8 +36,9 @@ Cells = Annotated[Int | list[Int] | None, AfterValidator(_positive_cells)]
 """The ``cells`` parameter of a mesh-based solver: ``cells: Cells = CellsField``."""
 
 LinearSolverField = Field("auto", description="linear solver of the Newton systems (a registered name: "
-                                              "auto = banded LU for narrow bands (1-D), SuperLU otherwise; "
-                                              "superlu, banded, amg, gmres_ilu, or a plugin's)")
+                                              "auto = banded LU for narrow bands (1-D), SuperLU otherwise, "
+                                              "cholmod_gmres instead where cvxopt is installed; "
+                                              "superlu, banded, amg, gmres_ilu, cholmod_gmres, or a plugin's)")
 """The ``linear_solver`` parameter of a Newton-based solver: ``linear_solver: str = LinearSolverField``."""
 
 ThreadsField = Field(None, ge=0, description="BLAS threads of the solves (rheoflow.threads); default: the "

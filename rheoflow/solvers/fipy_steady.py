@@ -17,6 +17,7 @@ and return through one result builder (:mod:`rheoflow.solvers.results`).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from typing import Literal
@@ -32,6 +33,23 @@ from .base import Cells, CellsField, LinearSolverField, ThreadsField, Solver, li
 
 
 SEQUENCING_FROM = 10000  # cells; measured on the heap: 2,880 cells 0.61 s direct vs 0.72 s sequenced, 11,520 cells 2.93 vs 2.25 s
+COLLECT_FROM = 10000  # cells from which the system's build ends with a garbage collection (build_system)
+
+
+def build_system(problem):
+    """The discrete system of ``problem`` (:class:`rheoflow.solvers.system.System`). On large grids a
+    garbage collection follows: FiPy's mesh, which the operators are built from and do not keep, lies
+    in reference cycles that only the cycle collector frees, and the solve itself allocates too few
+    Python objects to trigger it (heap 576 x 640, 184,320 cells: 160 of the build's 290 MiB were
+    such garbage; 1000 x 1000: ~430 MiB, alive through the whole solve)."""
+    import gc
+
+    from .system import System
+
+    system = System(problem)
+    if system.n_cells >= COLLECT_FROM:
+        gc.collect()
+    return system
 
 
 class FipyParams(StrictModel):
@@ -104,19 +122,38 @@ class FipySteady(Solver):
         Picard would need hundreds of sweeps, the primal Jacobian 200 steps, for this one level."""
         quiet = self.params.model_copy(update={"continuation": [], "progress": False, "strategy": "newton",
                                                "linearization": "auto", "sequencing": False})
-        return self._solve(problem, initial, quiet, previous)
+        return self._solve(problem, initial, quiet, previous, reuse=True)
 
-    def _solve(self, problem, initial, p, previous=None) -> Result:
+    def _reused(self, problem):
+        """The system and linear solver of the last solve where ``problem`` is the same grid and
+        boundaries under another law (the re-solve of the regularisation-error estimate), else None.
+        Single-field only (a coupled system fixes its row scales at its first state). Reused, the
+        system's operators and Jacobian pattern and the linear solver's fill-reducing ordering are not
+        built again (heap 1000 x 1000: about 1.1 GB of transient memory for the build)."""
+        kept = getattr(self, "_kept", None)
+        if kept is None or problem.equations:
+            return None
+        system, linear = kept
+        old = system.problem
+        same = all(getattr(old, f.name) is getattr(problem, f.name) for f in dataclasses.fields(problem)
+                   if f.name not in ("rheology", "notes", "observables", "exact"))
+        if not same or old.rheology.needs_regularization != problem.rheology.needs_regularization:
+            return None
+        system.problem = problem
+        return system, linear
+
+    def _solve(self, problem, initial, p, previous=None, reuse=False) -> Result:
         from ..progress import ProgressBar
         from .continuation import continuation
         from .newton import Newton, PrimalDual
         from .picard import LINEAR_SOLVER as PICARD_LU, Picard
         from .results import build_result, to_fipy_order
         from .sequencing import sequenced
-        from .system import System
 
         start = time.perf_counter()
-        system = System(problem)
+        reused = self._reused(problem) if reuse else None
+        self._kept = None
+        system = reused[0] if reused else build_system(problem)
         law = problem.rheology
         reg = law.regularization
         if reg.kind == "none" and law.needs_regularization:  # a yield-stress law, solved exactly
@@ -141,7 +178,7 @@ class FipySteady(Solver):
                 linearization = PrimalDual(system.momentum)
                 if previous is not None and q0 is not None:
                     linearization.warm(x0, previous)
-            linear = linear_solver(p.linear_solver)
+            linear = reused[1] if reused else linear_solver(p.linear_solver)
             predicted = previous is not None and q0 is not None
             if predicted:  # heap 72 x 80, eps/10: 7 Newton steps after it instead of 10
                 x0 = tangent_predictor(system, linear, x0, previous, law)
@@ -164,7 +201,7 @@ class FipySteady(Solver):
                 def make(grid):  # the system and its Newton iteration on one grid of the hierarchy
                     if grid is problem:
                         return system, iteration
-                    s = System(grid)
+                    s = build_system(grid)
                     return s, Newton(s, linear, p.line_search, linearization and PrimalDual(s.momentum))
 
                 system, x, rec, grids = sequenced(problem, levels, None if initial is None else x0, make,
@@ -179,6 +216,8 @@ class FipySteady(Solver):
                                            for g in grids) if grids else "off"
         if p.strategy == "newton":  # after the solve: an automatic choice names what it used
             settings["linear_solver"] = linear.describe()
+            if not system.coupled:
+                self._kept = (system, linear)  # for a re-solve on this grid (_reused)
         result = build_result(system, x, rec, {
             "solver": self.name, "strategy": p.strategy, "rtol": p.rtol, "level_rtol": p.level_rtol,
             "convergence_criterion": "relative residual |R|_2 / |R(u=0)|_2", **settings,

@@ -299,6 +299,7 @@ class Auto(LinearSolver):
     installed), ``superlu`` otherwise; :meth:`describe` names what it chose."""
 
     AMG_FROM = None  # unknowns from which to choose amg: never, as measured (see AMG)
+    CHOLMOD_FROM = 0  # unknowns from which a matrix too wide for the band goes to cholmod_gmres (if installed)
     # banded LU's work n kl (kl + ku + 1) up to which auto takes it: measured on heap Jacobians (half channel,
     # one BLAS thread), banded against SuperLU per solve: 288 cells 0.05 / 0.71 ms, 2,880 cells 1.4 / 5.1 ms,
     # 11,520 cells (work 1.2e8) 20 / 36 ms, 24,000 (4.9e8) 100 / 129 ms, 46,080 (1.9e9) 303 / 355 ms; kept
@@ -317,18 +318,199 @@ class Auto(LinearSolver):
             return "banded"
         if self.AMG_FROM is not None and J.shape[0] >= self.AMG_FROM and amg_available():
             return "amg"
+        if self.CHOLMOD_FROM is not None and J.shape[0] >= self.CHOLMOD_FROM and cholmod_available():
+            return "cholmod_gmres"
         return "superlu"
 
-    def solve(self, J, rhs):
+    forcing = None  # handed to the chosen solver if it takes one (Newton's Eisenstat-Walker term)
+
+    def takes_forcing(self, J) -> bool:
+        return self._kind(J) == "cholmod_gmres"
+
+    def _kind(self, J) -> str:
         if self._pattern is None or self._pattern[0] is not J.indices or self._pattern[1] != J.shape:
             self._pattern = (J.indices, J.shape, self.choose(J))
-        kind = self._pattern[2]
-        if kind not in self._solvers:
+        return self._pattern[2]
+
+    def solve(self, J, rhs):
+        kind = self._kind(J)
+        for other in [k for k, v in self._solvers.items() if k != kind and isinstance(v, LinearSolver)]:
+            # a grid sequence does not come back to a coarser pattern: its solver's buffers and
+            # factors are freed before the finer grid's factorisations (heap 1000 x 1000: the
+            # 125 x 250 grid's band, 94 MB), its name kept for describe()
+            self._solvers[other] = self._solvers[other].describe()
+        if not isinstance(self._solvers.get(kind), LinearSolver):
             self._solvers[kind] = Banded(max_bandwidth=J.shape[0]) if kind == "banded" else \
-                {"amg": AMG, "superlu": SuperLU}[kind]()
+                {"amg": AMG, "superlu": SuperLU, "cholmod_gmres": CholmodGmres}[kind]()
         self.chosen = self._solvers[kind]
+        if kind == "cholmod_gmres":
+            self.chosen.forcing = self.forcing
         return self.chosen.solve(J, rhs)
 
     def describe(self) -> str:
-        used = [s.describe() for s in self._solvers.values()]
+        used = [s if isinstance(s, str) else s.describe() for s in self._solvers.values()]
         return "auto: " + ("; ".join(used) if used else "no linear solve")
+
+
+def cholmod_available() -> bool:
+    from importlib.util import find_spec
+
+    return find_spec("cvxopt") is not None
+
+
+class CholmodGmres(LinearSolver):
+    """GMRES on ``J``, right-preconditioned by the sparse Cholesky factor (CHOLMOD, supernodal, through
+    cvxopt) of its symmetric part, to a relative residual ``forcing`` (set per Newton step by the
+    Eisenstat-Walker rule, :meth:`rheoflow.solvers.newton.Newton.forcing`) or ``RTOL``; ``forcing = 0``
+    asks for an exact solve (:class:`SuperLU`, its ordering kept per pattern as always).
+
+    The antiplane Newton matrix is a weighted Laplacian (its symmetric part definite, of the sign of
+    its diagonal) plus a small nonsymmetric part: the 9-point tangential coupling of the ``g g^T/|g|``
+    term and the primal-dual block ``w g^T/|g|`` (symmetric once ``w`` is parallel to ``g``, at the
+    solution). On the heap 576 x 640's finest-grid matrices (184,320 unknowns, ``|J - J^T| / |J|`` =
+    3-7e-4) the Cholesky factorisation takes 0.15-0.2 s against SuperLU's 0.85 s, and GMRES reaches
+    1e-2 in 5-7 iterations of ~26 ms (docs/numerics.md, linear solvers). Where the nonsymmetric part
+    makes the symmetric one indefinite (CHOLMOD refuses it: a few steps after a drop in eps), the
+    factor is that of ``S + SHIFT diag(sum_j |K_ij|)``, ``K`` the antisymmetric part (a Gershgorin
+    shift; 7-9 iterations to 1e-2 there). A pattern that is not structurally symmetric, a shifted
+    matrix still refused, or a GMRES that does not reach the tolerance in ``MAX_RESTARTS`` cycles is
+    solved by :class:`SuperLU` instead; :attr:`fallbacks` counts them."""
+
+    RTOL = 1e-10
+    RESTART = 30
+    MAX_RESTARTS = 3
+    SHIFT = 0.5
+    name = (f"scipy.sparse.linalg.gmres (Eisenstat-Walker forcing, else rtol={RTOL:g}) + CHOLMOD "
+            f"Cholesky of the symmetric part (cvxopt)")
+
+    def takes_forcing(self, J) -> bool:
+        """True: :class:`~rheoflow.solvers.newton.Newton` sets :attr:`forcing` before each solve."""
+        return True
+
+    def __init__(self):
+        self._pattern = None  # _SymmetricPart of the last matrix, or False if it has none
+        self._key = None
+        self.forcing = None
+        self.iterations = 0  # GMRES iterations, all solves
+        self.shifted = 0  # factorisations of the shifted symmetric part
+        self.fallbacks = 0
+        self._exact = None
+
+    def solve(self, J, rhs):
+        import scipy.sparse.linalg as spla
+
+        J = J.tocsc()
+        if not J.has_canonical_format:
+            J.sum_duplicates()
+        if self.forcing == 0:  # an exact solve asked for
+            return self._exact_solve(J, rhs)
+        cholmod, matrix, spmatrix = _cvxopt()
+        key = self._key
+        if key is None or not (key[0] is J.indices or (len(key[0]) == len(J.indices) and np.array_equal(
+                key[0], J.indices) and np.array_equal(key[1], J.indptr))):
+            self._key, self._pattern = (J.indices, J.indptr), _SymmetricPart.of(J, cholmod, matrix, spmatrix)
+        part = self._pattern
+        if not part:
+            return self._fallback(J, rhs)
+        # indefinite: shift the diagonal by the antisymmetric part's row sums (always tried unshifted
+        # first: starting shifted once a pattern needed it took 45-90 GMRES iterations to 1e-5)
+        for shift in (0.0, self.SHIFT):
+            try:
+                cholmod.numeric(part.matrix(J.data, shift), part.symbolic)
+                break
+            except ArithmeticError:
+                continue
+        else:
+            return self._fallback(J, rhs)
+        if shift:
+            self.shifted += 1
+        factor, scale = part.symbolic, part.sign
+
+        def precondition(v):
+            out = matrix(np.array(v, dtype=float).reshape(-1, 1))
+            cholmod.solve(factor, out)
+            return scale * np.asarray(out).ravel()
+
+        count = [0]
+        rtol = max(self.RTOL, min(self.forcing, 0.5)) if self.forcing is not None else self.RTOL
+        # right preconditioning: GMRES minimises the true residual of J M^-1 y = rhs, x = M^-1 y
+        # (left-preconditioned, its stopping test saw M^-1 r and restarted for the true one)
+        operator = spla.LinearOperator(J.shape, lambda v: J @ precondition(v))
+        y, info = spla.gmres(operator, rhs, rtol=rtol, atol=0.0, restart=self.RESTART,
+                             maxiter=self.MAX_RESTARTS,
+                             callback=lambda _: count.__setitem__(0, count[0] + 1), callback_type="pr_norm")
+        self.iterations += count[0]
+        if info != 0:
+            return self._fallback(J, rhs)
+        return precondition(y)
+
+    def _fallback(self, J, rhs):
+        self.fallbacks += 1
+        return self._exact_solve(J, rhs)
+
+    def _exact_solve(self, J, rhs):
+        if self._exact is None:
+            self._exact = SuperLU()
+        return self._exact.solve(J, rhs)
+
+    def describe(self) -> str:
+        return self.name + (f" ({self.fallbacks} solves by SuperLU)" if self.fallbacks else "")
+
+
+class _SymmetricPart:
+    """The lower triangle of ``sign (J + J^T)/2`` for one structurally symmetric CSC pattern, as
+    gathers of ``J.data`` (``sign`` makes it positive on the diagonal), and its CHOLMOD symbolic factor."""
+
+    @classmethod
+    def of(cls, J, cholmod, matrix, spmatrix):
+        """The part of ``J``'s pattern, or False where it has none (a pattern not structurally
+        symmetric, a diagonal of mixed signs)."""
+        import scipy.sparse as sp
+
+        n = J.shape[0]
+        position = sp.csc_matrix((np.arange(1, J.nnz + 1, dtype=float), J.indices, J.indptr), shape=J.shape)
+        transpose = position.T.tocsc()
+        transpose.sort_indices()
+        if not (np.array_equal(transpose.indptr, J.indptr) and np.array_equal(transpose.indices, J.indices)):
+            return False
+        diagonal = J.diagonal()
+        if not (np.all(diagonal < 0) or np.all(diagonal > 0)):
+            return False
+        self = cls()
+        self.sign = -1.0 if diagonal[0] < 0 else 1.0
+        self.n, self.rows = n, J.indices
+        self.transpose = (transpose.data - 1).astype(_index_type(J.nnz))  # J^T's data = J.data[transpose]
+        cols = np.repeat(np.arange(n, dtype=np.int64), np.diff(J.indptr))
+        rows = J.indices.astype(np.int64)
+        lower = rows >= cols
+        self.lower = np.flatnonzero(lower).astype(_index_type(J.nnz))
+        self.diagonal = np.flatnonzero(rows[lower] == cols[lower])  # in the lower triangle's order
+        self.I, self.J = matrix(rows[lower]), matrix(cols[lower])
+        self.matrix_type = spmatrix
+        self.dense = matrix
+        self.symbolic = cholmod.symbolic(self.matrix(J.data, 0.0))
+        return self
+
+    def matrix(self, data, shift):
+        """The lower triangle of ``sign (J + J^T)/2 + shift diag(sum_j |J_ij - J_ji|/2)`` (cvxopt)."""
+        values = (0.5 * self.sign) * (data[self.lower] + data[self.transpose[self.lower]])
+        if shift:
+            skew = np.bincount(self.rows, weights=np.abs(data - data[self.transpose]), minlength=self.n)
+            values[self.diagonal] += shift * 0.5 * skew
+        return self.matrix_type(self.dense(values), self.I, self.J, (self.n, self.n))
+
+
+def _cvxopt():
+    """cvxopt's CHOLMOD and matrix types (imported on first use). Its wheel brings its own OpenBLAS,
+    which runs one thread (threadpoolctl reports 1 on this 2-core machine, whatever the pinning), so
+    it needs no pinning of its own."""
+    global _CVXOPT
+    if _CVXOPT is None:
+        from cvxopt import cholmod, matrix, spmatrix
+
+        cholmod.options["supernodal"] = 2  # supernodal: BLAS-3 on the dense blocks
+        _CVXOPT = (cholmod, matrix, spmatrix)
+    return _CVXOPT
+
+
+_CVXOPT = None

@@ -32,6 +32,9 @@ class Newton:
 
     unit = "Newton iterations"
     stall_reduction = 0.5
+    GAMMA = 0.9  # Eisenstat-Walker forcing terms, for linear solvers that accept one (forcing)
+    ETA_MAX = 1e-2  # heap 576 x 640: the exact solves' step counts (0.1: one more on the finest grid, same time)
+    DAMPED_FORCING = 0.0  # after a step the line search cut: 0 = an exact solve
 
     def __init__(self, system, linear: LinearSolver | None = None, line_search: bool = True,
                  linearization=None):
@@ -45,24 +48,68 @@ class Newton:
         self.R, self.J = self._linearize(x, law)
         r = float(np.linalg.norm(self.R))
         self.recent = [r]
+        self.eta, self.alpha = None, 0.0  # no full step yet: the first is solved exactly
         return r
 
+    def forcing(self) -> float:
+        """The relative residual an inexact linear solve must reach at this step: choice 2 of
+        Eisenstat & Walker (SIAM J. Sci. Comput. 17, 16 (1996)) with Kelley's safeguard (Iterative
+        Methods for Linear and Nonlinear Equations, SIAM 1995, sect. 6.3),
+        ``eta = GAMMA (|R_k| / |R_k-1|)^2``, not below ``GAMMA eta_prev^2`` where that exceeds 0.1,
+        at most ``ETA_MAX``: loose while the residual falls slowly, tight as Newton turns quadratic.
+        Before the first full step of a level and after a step the line search cut, 0 (an exact
+        solve): there the direction decides where the damped iteration goes (heap 288 x 320, finest
+        grid: inexact steps there took 16 Newton steps instead of 10; 1000 x 1000: two inexact steps
+        from the interpolated start led to 21 instead of 12)."""
+        if self.alpha < 1:
+            self.eta = None
+            return self.DAMPED_FORCING
+        if self.eta is None or len(self.recent) < 2:
+            eta = self.ETA_MAX
+        else:
+            eta = self.GAMMA * (self.recent[-1] / self.recent[-2]) ** 2
+            if self.GAMMA * self.eta**2 > 0.1:
+                eta = max(eta, self.GAMMA * self.eta**2)
+        self.eta = min(self.ETA_MAX, eta)
+        return self.eta
+
+    def _trial(self, x, dx, alpha, law):
+        trial = self.system.advance(x, dx, alpha) if hasattr(self.system, "advance") else x + alpha * dx
+        return trial, np.linalg.norm(self.system.residual(trial, law))
+
     def step(self, x, law):
+        solves, inexact = 1, hasattr(self.linear, "takes_forcing") and self.linear.takes_forcing(self.J)
+        if inexact:
+            self.linear.forcing = eta = self.forcing()
+            inexact = eta > 0
         dx = self.linear.solve(self.J, -self.R)
         alpha = 1.0
         r_merit = max(self.recent[-MEMORY:])  # non-monotone reference (Grippo et al. 1986)
+        if inexact:
+            # an inexact step is taken whole if it lowers the residual (monotone); otherwise the step
+            # is solved again exactly and line-searched as usual: on the heap's 1000 x 1000 finest
+            # grid, inexact steps the non-monotone rule accepted wandered for 27 Newton steps (12 exact)
+            trial, r_trial = self._trial(x, dx, 1.0, law)
+            if not self.line_search or r_trial <= (1 - 1e-4) * self.recent[-1]:
+                return self._accept(trial, dx, 1.0, law, solves)
+            self.linear.forcing = 0.0
+            dx = self.linear.solve(self.J, -self.R)
+            solves += 1
         while True:
-            trial = self.system.advance(x, dx, alpha) if hasattr(self.system, "advance") else x + alpha * dx
-            r_trial = np.linalg.norm(self.system.residual(trial, law))
+            trial, r_trial = self._trial(x, dx, alpha, law)
             if not self.line_search or r_trial <= (1 - 1e-4 * alpha) * r_merit or alpha < 1e-6:
                 break
             alpha *= 0.5
+        return self._accept(trial, dx, alpha, law, solves)
+
+    def _accept(self, trial, dx, alpha, law, solves):
+        self.alpha = alpha
         if self.linearization:
             self.linearization.accept(dx, alpha)
         self.R, self.J = self._linearize(trial, law)
         r = float(np.linalg.norm(self.R))
         self.recent.append(r)
-        return trial, r, 1
+        return trial, r, solves
 
     def predict(self, x, law, target):
         """The start of the level ``target`` from the answer ``x`` of the level ``law`` (a coupled
