@@ -1,6 +1,6 @@
 """Cost against grid size: the paper's heap from 36 x 40 to 1000 x 1000 cells, one process per size.
 
-    python benchmarks/scaling.py [--max-cells 1000000] [--baseline-max 368640] [--write]
+    python benchmarks/scaling.py [--max-cells 1000000] [--baseline-max 368640] [--configs default,lu,direct] [--write]
 
 The scene is ``configs/heap/jop2006_fig3.yaml`` (Jop, Forterre & Pouliquen 2006, Fig. 3) on a fixed
 domain depth W (as ``benchmarks/heap.py``), so every grid discretises the same domain; grids are
@@ -176,6 +176,7 @@ def main(argv=None) -> int:
     ap.add_argument("--baseline-max", type=int, default=288 * 320 * 4,
                     help="largest grid (cells, full width) for the direct configuration")
     ap.add_argument("--timeout", type=float, default=900.0, help="seconds per size")
+    ap.add_argument("--configs", default=",".join(CONFIGS), help="configurations to run, comma-separated")
     ap.add_argument("--write", action="store_true", help="write docs/scaling.md, its CSV and figure")
     ap.add_argument("--from-json", type=Path, help="render a saved run (docs/performance/scaling_heap.json) "
                                                    "instead of measuring")
@@ -187,12 +188,13 @@ def main(argv=None) -> int:
         if args.write:
             write(results, lines)
         return 0
-    results = {name: [] for name in CONFIGS}
+    chosen = {name: CONFIGS[name] for name in args.configs.split(",")}
+    results = {name: [] for name in chosen}
     for grid in GRIDS:
         cells = grid[0] * grid[1]
         if cells > args.max_cells:
             break
-        for name, extra in CONFIGS.items():
+        for name, extra in chosen.items():
             if name == "direct" and cells > args.baseline_max:
                 continue
             row = {"grid": grid, "cells": cells, **run_size(grid, extra, args.timeout, PATCHES.get(name, ""))}

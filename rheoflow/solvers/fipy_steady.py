@@ -34,22 +34,51 @@ from .base import Cells, CellsField, LinearSolverField, ThreadsField, Solver, li
 
 SEQUENCING_FROM = 10000  # cells; measured on the heap: 2,880 cells 0.61 s direct vs 0.72 s sequenced, 11,520 cells 2.93 vs 2.25 s
 COLLECT_FROM = 10000  # cells from which the system's build ends with a garbage collection (build_system)
+MMAP_FROM = 100000  # cells from which large blocks are mapped and unmapped, not kept by malloc (build_system)
+MMAP_THRESHOLD = 4 << 20  # bytes: heap 1000 x 1000 peak 1820 -> 1610 MiB (1 MiB: 1551 MiB, more page faults)
 
 
 def build_system(problem):
-    """The discrete system of ``problem`` (:class:`rheoflow.solvers.system.System`). On large grids a
-    garbage collection follows: FiPy's mesh, which the operators are built from and do not keep, lies
-    in reference cycles that only the cycle collector frees, and the solve itself allocates too few
-    Python objects to trigger it (heap 576 x 640, 184,320 cells: 160 of the build's 290 MiB were
-    such garbage; 1000 x 1000: ~430 MiB, alive through the whole solve)."""
+    """The discrete system of ``problem`` (:class:`rheoflow.solvers.system.System`).
+
+    On large grids a garbage collection follows: FiPy's mesh, which the operators are built from and
+    do not keep, lies in reference cycles that only the cycle collector frees, and the solve itself
+    allocates too few Python objects to trigger it (heap 576 x 640, 184,320 cells: 160 of the build's
+    290 MiB were such garbage; 1000 x 1000: ~430 MiB, alive through the whole solve). From
+    ``MMAP_FROM`` cells, glibc's malloc is told to map every block of at least ``MMAP_THRESHOLD``
+    bytes on its own (``mallopt(M_MMAP_THRESHOLD)``, for the rest of the process), so that a freed
+    array or factor goes back to the system instead of staying in the heap, where the next, differently
+    sized ones did not fit into it (its default threshold rises to 32 MiB after the first large free)."""
     import gc
 
     from .system import System
 
+    if problem_cells(problem) >= MMAP_FROM:
+        _map_large_blocks()
     system = System(problem)
     if system.n_cells >= COLLECT_FROM:
         gc.collect()
     return system
+
+
+def problem_cells(problem) -> int:
+    return math.prod(problem.shape)
+
+
+_MAPPED = False
+
+
+def _map_large_blocks() -> None:
+    global _MAPPED
+    if _MAPPED:
+        return
+    _MAPPED = True
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").mallopt(-3, MMAP_THRESHOLD)  # M_MMAP_THRESHOLD (glibc's malloc.h)
+    except (OSError, AttributeError):  # not glibc: its own allocator stands
+        pass
 
 
 class FipyParams(StrictModel):
@@ -183,6 +212,9 @@ class FipySteady(Solver):
             if predicted:  # heap 72 x 80, eps/10: 7 Newton steps after it instead of 10
                 x0 = tangent_predictor(system, linear, x0, previous, law)
             iteration = Newton(system, linear, p.line_search, linearization)
+            # a re-solve starts from a converged neighbour: inexact from its first step (heap 576 x 640:
+            # no SuperLU factorisation in the estimate, whose peak memory it set, 874 against 759 MiB)
+            iteration.near = predicted
             sequencing = p.sequencing is True or (p.sequencing == "auto" and sequencing_pays(problem, system))
             settings = {"linear_solver": linear.describe(),
                         "newton_linearization": linearization.name if linearization else "primal (exact Jacobian)"}

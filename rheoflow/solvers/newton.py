@@ -8,6 +8,12 @@ for Unconstrained Optimization, 1983, sect. 6.3), where ``|R|_ref`` is the large
 707 (1986)). Across the kink of a non-smooth regularisation (the cap) the residual norm must rise for a
 step or two on the way down; a monotone rule crawled there for hundreds of steps (Bingham film, 1600
 cells: 200+ against 40). The continuation loop around it is :mod:`rheoflow.solvers.continuation`.
+
+With a linear solver that takes a forcing term (``takes_forcing(J)``: ``cholmod_gmres``, which ``auto``
+chooses for large 2-D grids), the iteration is an inexact Newton method: each full step is solved only
+to the relative residual of Eisenstat and Walker's forcing term (:meth:`Newton.forcing`), the damped
+phase exactly, and an inexact step that does not lower the residual is solved again exactly
+(docs/numerics.md, "Linear solvers").
 """
 from __future__ import annotations
 
@@ -34,7 +40,10 @@ class Newton:
     stall_reduction = 0.5
     GAMMA = 0.9  # Eisenstat-Walker forcing terms, for linear solvers that accept one (forcing)
     ETA_MAX = 1e-2  # heap 576 x 640: the exact solves' step counts (0.1: one more on the finest grid, same time)
-    DAMPED_FORCING = 0.0  # after a step the line search cut: 0 = an exact solve
+
+    near = False
+    """True where every level starts next to its solution (a re-solve from a converged neighbour):
+    then the first step may be inexact too (:meth:`forcing`)."""
 
     def __init__(self, system, linear: LinearSolver | None = None, line_search: bool = True,
                  linearization=None):
@@ -48,7 +57,8 @@ class Newton:
         self.R, self.J = self._linearize(x, law)
         r = float(np.linalg.norm(self.R))
         self.recent = [r]
-        self.eta, self.alpha = None, 0.0  # no full step yet: the first is solved exactly
+        self.eta = None
+        self.alpha = 1.0 if self.near else 0.0  # no full step yet: the first is solved exactly
         return r
 
     def forcing(self) -> float:
@@ -57,13 +67,13 @@ class Newton:
         Methods for Linear and Nonlinear Equations, SIAM 1995, sect. 6.3),
         ``eta = GAMMA (|R_k| / |R_k-1|)^2``, not below ``GAMMA eta_prev^2`` where that exceeds 0.1,
         at most ``ETA_MAX``: loose while the residual falls slowly, tight as Newton turns quadratic.
-        Before the first full step of a level and after a step the line search cut, 0 (an exact
-        solve): there the direction decides where the damped iteration goes (heap 288 x 320, finest
-        grid: inexact steps there took 16 Newton steps instead of 10; 1000 x 1000: two inexact steps
-        from the interpolated start led to 21 instead of 12)."""
+        Before the first full step of a level (unless :attr:`near`) and after a step the line
+        search cut, 0 (an exact solve): there the direction decides where the damped iteration goes
+        (heap 288 x 320, finest grid: inexact steps there took 16 Newton steps instead of 10;
+        1000 x 1000: two inexact steps from the interpolated start led to 21 instead of 12)."""
         if self.alpha < 1:
             self.eta = None
-            return self.DAMPED_FORCING
+            return 0.0
         if self.eta is None or len(self.recent) < 2:
             eta = self.ETA_MAX
         else:
