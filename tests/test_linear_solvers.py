@@ -103,16 +103,19 @@ def test_cholmod_gmres_reaches_the_forcing_term_and_the_exact_answer():
     J, b = _grid_laplacian(30, 1)
     J = -J  # the Newton matrices' sign: a negative diagonal
     exact = SuperLU().solve(J, b)
-    x = solver.solve(J, b)  # no forcing term: GMRES to RTOL
+    solver.forcing = 1e-10  # a tight forcing term: GMRES to the LU's answer
+    x = solver.solve(J, b)
     assert np.linalg.norm(J @ x - b) <= 1e-9 * np.linalg.norm(b)
     assert np.allclose(x, exact, rtol=0, atol=1e-8 * np.max(np.abs(exact)))
     solver.forcing = 0.1  # an inexact Newton step: only to a tenth of the residual, in fewer iterations
     before = solver.iterations
     loose = solver.solve(J, b)
     assert np.linalg.norm(J @ loose - b) <= 0.1 * np.linalg.norm(b)
-    assert solver.iterations - before < before
-    solver.forcing = 0  # exact, by SuperLU
-    assert np.array_equal(solver.solve(J, b), SuperLU().solve(J, b)) and solver.fallbacks == 0
+    assert 0 < solver.iterations - before < before
+    for no_term in (0, None):  # no forcing term (any caller but Newton's full steps): SuperLU's answer
+        solver.forcing = no_term
+        assert np.allclose(solver.solve(J, b), exact, rtol=0, atol=1e-12 * np.max(np.abs(exact)))
+    assert solver.fallbacks == 0
 
 
 @needs_cvxopt
@@ -126,6 +129,7 @@ def test_cholmod_gmres_shifts_an_indefinite_symmetric_part_and_falls_back_to_sup
     J = (-(lap + 0.2 * skew)).tocsc()  # a negative definite symmetric part, as the Newton matrices'
     b = rng.normal(size=n)
     solver = CholmodGmres()
+    solver.forcing = 1e-10
     x = solver.solve(J, b)
     assert np.linalg.norm(J @ x - b) <= 1e-9 * np.linalg.norm(b) and solver.shifted == 0
     # the (0, 1) pair: symmetric part [[3, 4], [4, 3]] there, indefinite; antisymmetric part 6,

@@ -308,12 +308,24 @@ class FipySteady(Solver):
 def tangent_predictor(system, linear, x, previous, law):
     """``x + (eps - eps_prev) dx/deps`` from the converged ``x`` of ``previous`` (``law`` at another eps):
     ``J dx/deps = -dR/deps``, the derivative by a difference in eps at fixed ``x``. Creep in a rigid zone
-    is linear in eps, so this predicts it; one linear solve."""
+    is linear in eps, so this predicts it; one linear solve, inexact (to ``PREDICTOR_FORCING``) where
+    the linear solver takes a forcing term: a prediction needs no more, and an exact one was a SuperLU
+    factorisation beside the Cholesky factor (heap 576 x 640: the estimate's peak 649 -> 728 MiB)."""
     e0, e1 = previous.regularization.eps, law.regularization.eps
     h = 1e-4 * e0
     _, J = system.residual_and_jacobian(x, previous)
     dR = (system.residual(x, previous.with_eps(e0 + h)) - system.residual(x, previous)) / h
-    return x - (e1 - e0) * linear.solve(J, dR)
+    inexact = hasattr(linear, "takes_forcing") and linear.takes_forcing(J)
+    if inexact:
+        linear.forcing = PREDICTOR_FORCING
+    try:
+        return x - (e1 - e0) * linear.solve(J, dR)
+    finally:
+        if inexact:
+            linear.forcing = None
+
+
+PREDICTOR_FORCING = 1e-4
 
 
 def _reporter(bar, scales):

@@ -361,8 +361,9 @@ def cholmod_available() -> bool:
 class CholmodGmres(LinearSolver):
     """GMRES on ``J``, right-preconditioned by the sparse Cholesky factor (CHOLMOD, supernodal, through
     cvxopt) of its symmetric part, to a relative residual ``forcing`` (set per Newton step by the
-    Eisenstat-Walker rule, :meth:`rheoflow.solvers.newton.Newton.forcing`) or ``RTOL``; ``forcing = 0``
-    asks for an exact solve (:class:`SuperLU`, its ordering kept per pattern as always).
+    Eisenstat-Walker rule, :meth:`rheoflow.solvers.newton.Newton.forcing`, not below ``RTOL``). Without
+    one (``forcing`` None or 0: any caller but Newton's full steps) the solve is exact, by
+    :class:`SuperLU` (its ordering kept per pattern as always).
 
     The antiplane Newton matrix is a weighted Laplacian (its symmetric part definite, of the sign of
     its diagonal) plus a small nonsymmetric part: the 9-point tangential coupling of the ``g g^T/|g|``
@@ -380,8 +381,8 @@ class CholmodGmres(LinearSolver):
     RESTART = 30
     MAX_RESTARTS = 3
     SHIFT = 0.5
-    name = (f"scipy.sparse.linalg.gmres (Eisenstat-Walker forcing, else rtol={RTOL:g}) + CHOLMOD "
-            f"Cholesky of the symmetric part (cvxopt)")
+    name = (f"scipy.sparse.linalg.gmres (Eisenstat-Walker forcing, at least rtol={RTOL:g}) + CHOLMOD "
+            f"Cholesky of the symmetric part (cvxopt); exact solves by SuperLU")
 
     def takes_forcing(self, J) -> bool:
         """True: :class:`~rheoflow.solvers.newton.Newton` sets :attr:`forcing` before each solve."""
@@ -402,12 +403,15 @@ class CholmodGmres(LinearSolver):
         J = J.tocsc()
         if not J.has_canonical_format:
             J.sum_duplicates()
-        if self.forcing == 0:  # an exact solve asked for
+        key = self._key
+        known = key is not None and (key[0] is J.indices or (len(key[0]) == len(J.indices) and np.array_equal(
+            key[0], J.indices) and np.array_equal(key[1], J.indptr)))
+        if not known:  # a new pattern (the next grid): the last one's Cholesky factor is freed first
+            self._key = self._pattern = None
+        if not self.forcing:  # an exact solve asked for
             return self._exact_solve(J, rhs)
         cholmod, matrix, spmatrix = _cvxopt()
-        key = self._key
-        if key is None or not (key[0] is J.indices or (len(key[0]) == len(J.indices) and np.array_equal(
-                key[0], J.indices) and np.array_equal(key[1], J.indptr))):
+        if self._key is None:
             self._key, self._pattern = (J.indices, J.indptr), _SymmetricPart.of(J, cholmod, matrix, spmatrix)
         part = self._pattern
         if not part:
@@ -432,7 +436,7 @@ class CholmodGmres(LinearSolver):
             return scale * np.asarray(out).ravel()
 
         count = [0]
-        rtol = max(self.RTOL, min(self.forcing, 0.5)) if self.forcing is not None else self.RTOL
+        rtol = max(self.RTOL, min(self.forcing, 0.5))
         # right preconditioning: GMRES minimises the true residual of J M^-1 y = rhs, x = M^-1 y
         # (left-preconditioned, its stopping test saw M^-1 r and restarted for the true one)
         operator = spla.LinearOperator(J.shape, lambda v: J @ precondition(v))

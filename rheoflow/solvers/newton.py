@@ -95,6 +95,8 @@ class Newton:
         dx = self.linear.solve(self.J, -self.R)
         alpha = 1.0
         r_merit = max(self.recent[-MEMORY:])  # non-monotone reference (Grippo et al. 1986)
+        if hasattr(self.linear, "forcing"):
+            self.linear.forcing = None  # the solver's other solves (a predictor's, a retry) are exact
         if inexact:
             # an inexact step is taken whole if it lowers the residual (monotone); otherwise the step
             # is solved again exactly and line-searched as usual: on the heap's 1000 x 1000 finest
@@ -102,8 +104,7 @@ class Newton:
             trial, r_trial = self._trial(x, dx, 1.0, law)
             if not self.line_search or r_trial <= (1 - 1e-4) * self.recent[-1]:
                 return self._accept(trial, dx, 1.0, law, solves)
-            self.linear.forcing = 0.0
-            dx = self.linear.solve(self.J, -self.R)
+            dx = self.linear.solve(self.J, -self.R)  # exact: no forcing term
             solves += 1
         while True:
             trial, r_trial = self._trial(x, dx, alpha, law)
