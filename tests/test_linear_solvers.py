@@ -152,3 +152,17 @@ def test_cholmod_gmres_keeps_the_heap_answer():
     assert lu.converged and ch.converged and "CHOLMOD" in ch.attrs["linear_solver"]
     assert ch.diagnostics["Q_star"] == pytest.approx(lu.diagnostics["Q_star"], rel=1e-9)
     assert np.max(np.abs(ch.u - lu.u)) <= 1e-8 * np.max(np.abs(lu.u))
+
+
+def test_cholmod_gmres_without_cvxopt_says_what_to_install(monkeypatch):
+    import sys
+
+    from rheoflow.solvers import linear
+
+    monkeypatch.setattr(linear, "_CVXOPT", None)
+    monkeypatch.setitem(sys.modules, "cvxopt", None)  # as if not installed
+    solver = linear.CholmodGmres()
+    solver.forcing = 0.1
+    J, b = _grid_laplacian(5, 0)
+    with pytest.raises(NotConvergedError, match=r"^linear solver cholmod_gmres needs cvxopt: pip install"):
+        solver.solve(-J, b)

@@ -510,7 +510,11 @@ def _cvxopt():
     it needs no pinning of its own."""
     global _CVXOPT
     if _CVXOPT is None:
-        from cvxopt import cholmod, matrix, spmatrix
+        try:
+            from cvxopt import cholmod, matrix, spmatrix
+        except ImportError:
+            raise NotConvergedError("linear solver cholmod_gmres needs cvxopt: pip install "
+                                    "'rheoflow[cholmod]' (or solver.linear_solver: superlu)") from None
 
         cholmod.options["supernodal"] = 2  # supernodal: BLAS-3 on the dense blocks
         _CVXOPT = (cholmod, matrix, spmatrix)
