@@ -17,6 +17,7 @@ and return through one result builder (:mod:`rheoflow.solvers.results`).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from typing import Literal
@@ -32,6 +33,52 @@ from .base import Cells, CellsField, LinearSolverField, ThreadsField, Solver, li
 
 
 SEQUENCING_FROM = 10000  # cells; measured on the heap: 2,880 cells 0.61 s direct vs 0.72 s sequenced, 11,520 cells 2.93 vs 2.25 s
+COLLECT_FROM = 10000  # cells from which the system's build ends with a garbage collection (build_system)
+MMAP_FROM = 100000  # cells from which large blocks are mapped and unmapped, not kept by malloc (build_system)
+MMAP_THRESHOLD = 4 << 20  # bytes: heap 1000 x 1000 peak 1820 -> 1610 MiB (1 MiB: 1551 MiB, more page faults)
+
+
+def build_system(problem):
+    """The discrete system of ``problem`` (:class:`rheoflow.solvers.system.System`).
+
+    On large grids a garbage collection follows: FiPy's mesh, which the operators are built from and
+    do not keep, lies in reference cycles that only the cycle collector frees, and the solve itself
+    allocates too few Python objects to trigger it (heap 576 x 640, 184,320 cells: 160 of the build's
+    290 MiB were such garbage; 1000 x 1000: ~430 MiB, alive through the whole solve). From
+    ``MMAP_FROM`` cells, glibc's malloc is told to map every block of at least ``MMAP_THRESHOLD``
+    bytes on its own (``mallopt(M_MMAP_THRESHOLD)``, for the rest of the process), so that a freed
+    array or factor goes back to the system instead of staying in the heap, where the next, differently
+    sized ones did not fit into it (its default threshold rises to 32 MiB after the first large free)."""
+    import gc
+
+    from .system import System
+
+    if problem_cells(problem) >= MMAP_FROM:
+        _map_large_blocks()
+    system = System(problem)
+    if system.n_cells >= COLLECT_FROM:
+        gc.collect()
+    return system
+
+
+def problem_cells(problem) -> int:
+    return math.prod(problem.shape)
+
+
+_MAPPED = False
+
+
+def _map_large_blocks() -> None:
+    global _MAPPED
+    if _MAPPED:
+        return
+    _MAPPED = True
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6").mallopt(-3, MMAP_THRESHOLD)  # M_MMAP_THRESHOLD (glibc's malloc.h)
+    except (OSError, AttributeError):  # not glibc: its own allocator stands
+        pass
 
 
 class FipyParams(StrictModel):
@@ -104,19 +151,38 @@ class FipySteady(Solver):
         Picard would need hundreds of sweeps, the primal Jacobian 200 steps, for this one level."""
         quiet = self.params.model_copy(update={"continuation": [], "progress": False, "strategy": "newton",
                                                "linearization": "auto", "sequencing": False})
-        return self._solve(problem, initial, quiet, previous, fields)
+        return self._solve(problem, initial, quiet, previous, fields, reuse=True)
 
-    def _solve(self, problem, initial, p, previous=None, fields=None) -> Result:
+    def _reused(self, problem):
+        """The system and linear solver of the last solve where ``problem`` is the same grid and
+        boundaries under another law (the re-solve of the regularisation-error estimate), else None.
+        Single-field only (a coupled system fixes its row scales at its first state). Reused, the
+        system's operators and Jacobian pattern and the linear solver's fill-reducing ordering are not
+        built again (heap 1000 x 1000: about 1.1 GB of transient memory for the build)."""
+        kept = getattr(self, "_kept", None)
+        if kept is None or problem.equations:
+            return None
+        system, linear = kept
+        old = system.problem
+        same = all(getattr(old, f.name) is getattr(problem, f.name) for f in dataclasses.fields(problem)
+                   if f.name not in ("rheology", "notes", "observables", "exact"))
+        if not same or old.rheology.needs_regularization != problem.rheology.needs_regularization:
+            return None
+        system.problem = problem
+        return system, linear
+
+    def _solve(self, problem, initial, p, previous=None, fields=None, reuse=False) -> Result:
         from ..progress import ProgressBar
         from .continuation import continuation
         from .newton import Newton, PrimalDual
         from .picard import LINEAR_SOLVER as PICARD_LU, Picard
         from .results import build_result, to_fipy_order
         from .sequencing import sequenced
-        from .system import System
 
         start = time.perf_counter()
-        system = System(problem)
+        reused = self._reused(problem) if reuse else None
+        self._kept = None
+        system = reused[0] if reused else build_system(problem)
         law = problem.rheology
         reg = law.regularization
         if reg.kind == "none" and law.needs_regularization:  # a yield-stress law, solved exactly
@@ -142,11 +208,14 @@ class FipySteady(Solver):
                 linearization = PrimalDual(system.momentum)
                 if previous is not None and q0 is not None:
                     linearization.warm(x0, previous)
-            linear = linear_solver(p.linear_solver)
+            linear = reused[1] if reused else linear_solver(p.linear_solver)
             predicted = previous is not None and q0 is not None
             if predicted:  # heap 72 x 80, eps/10: 7 Newton steps after it instead of 10
                 x0 = tangent_predictor(system, linear, x0, previous, law)
             iteration = Newton(system, linear, p.line_search, linearization)
+            # a re-solve starts from a converged neighbour: inexact from its first step (heap 576 x 640:
+            # no SuperLU factorisation in the estimate, whose peak memory it set, 874 against 759 MiB)
+            iteration.near = predicted
             sequencing = p.sequencing is True or (p.sequencing == "auto" and sequencing_pays(problem, system))
             settings = {"linear_solver": linear.describe(),
                         "newton_linearization": linearization.name if linearization else "primal (exact Jacobian)"}
@@ -165,7 +234,7 @@ class FipySteady(Solver):
                 def make(grid):  # the system and its Newton iteration on one grid of the hierarchy
                     if grid is problem:
                         return system, iteration
-                    s = System(grid)
+                    s = build_system(grid)
                     return s, Newton(s, linear, p.line_search, linearization and PrimalDual(s.momentum))
 
                 system, x, rec, grids = sequenced(problem, levels, None if initial is None else x0, make,
@@ -180,6 +249,8 @@ class FipySteady(Solver):
                                            for g in grids) if grids else "off"
         if p.strategy == "newton":  # after the solve: an automatic choice names what it used
             settings["linear_solver"] = linear.describe()
+            if not system.coupled:
+                self._kept = (system, linear)  # for a re-solve on this grid (_reused)
         result = build_result(system, x, rec, {
             "solver": self.name, "strategy": p.strategy, "rtol": p.rtol, "level_rtol": p.level_rtol,
             "convergence_criterion": "relative residual |R|_2 / |R(u=0)|_2", **settings,
@@ -239,12 +310,24 @@ class FipySteady(Solver):
 def tangent_predictor(system, linear, x, previous, law):
     """``x + (eps - eps_prev) dx/deps`` from the converged ``x`` of ``previous`` (``law`` at another eps):
     ``J dx/deps = -dR/deps``, the derivative by a difference in eps at fixed ``x``. Creep in a rigid zone
-    is linear in eps, so this predicts it; one linear solve."""
+    is linear in eps, so this predicts it; one linear solve, inexact (to ``PREDICTOR_FORCING``) where
+    the linear solver takes a forcing term: a prediction needs no more, and an exact one was a SuperLU
+    factorisation beside the Cholesky factor (heap 576 x 640: the estimate's peak 649 -> 728 MiB)."""
     e0, e1 = previous.regularization.eps, law.regularization.eps
     h = 1e-4 * e0
     _, J = system.residual_and_jacobian(x, previous)
     dR = (system.residual(x, previous.with_eps(e0 + h)) - system.residual(x, previous)) / h
-    return x - (e1 - e0) * linear.solve(J, dR)
+    inexact = hasattr(linear, "takes_forcing") and linear.takes_forcing(J)
+    if inexact:
+        linear.forcing = PREDICTOR_FORCING
+    try:
+        return x - (e1 - e0) * linear.solve(J, dR)
+    finally:
+        if inexact:
+            linear.forcing = None
+
+
+PREDICTOR_FORCING = 1e-4
 
 
 def _reporter(bar, scales):
