@@ -232,6 +232,14 @@ def test_the_coupled_newton_converges_on_the_heap_and_in_an_annular_couette_cell
     assert spread < 0.05, spread
 
 
+def test_the_automatic_linear_solver_of_a_coupled_heap_is_a_direct_one():
+    # beyond the band, auto takes cholmod_gmres for one-field Jacobians; the coupled (u, g) block Jacobian
+    # gets SuperLU: the Cholesky factor of its symmetric part does not precondition the coupling
+    r = rheoflow.run({"rheology": {"model": "nonlocal_fluidity"}, "geometry": {"kind": "heap"},
+                      "solver": {"cells": [72, 80], "regularization_error": False}})
+    assert r.converged and "SuperLU" in r.attrs["linear_solver"] and "CHOLMOD" not in r.attrs["linear_solver"]
+
+
 @pytest.mark.slow
 def test_from_rest_the_transient_backend_ends_at_the_steady_flowing_layer():
     config = {"rheology": {"model": "nonlocal_fluidity"}, "geometry": {"kind": "inclined_plane"}}

@@ -43,6 +43,7 @@ class LinearSolver(ABC):
 
     name: str = "linear solver"
     keep_last: bool = False  # keep the last factorisation for solve_again (set by a coupled Newton)
+    coupled: bool = False  # the matrices are block Jacobians of several fields (set by a coupled Newton)
 
     @abstractmethod
     def solve(self, J, rhs) -> np.ndarray:
@@ -335,7 +336,10 @@ class Auto(LinearSolver):
             return "banded"
         if self.AMG_FROM is not None and J.shape[0] >= self.AMG_FROM and amg_available():
             return "amg"
-        if self.CHOLMOD_FROM is not None and J.shape[0] >= self.CHOLMOD_FROM and cholmod_available():
+        # not for a coupled block Jacobian: its symmetric part does not precondition the (u, g) coupling
+        # (NGF heap 72 x 80: 11 of 20 solves fell back to SuperLU, 17 Newton steps instead of 16, x1.15 time)
+        if (self.CHOLMOD_FROM is not None and not self.coupled and J.shape[0] >= self.CHOLMOD_FROM
+                and cholmod_available()):
             return "cholmod_gmres"
         return "superlu"
 
@@ -360,7 +364,7 @@ class Auto(LinearSolver):
             self._solvers[kind] = Banded(max_bandwidth=J.shape[0]) if kind == "banded" else \
                 {"amg": AMG, "superlu": SuperLU, "cholmod_gmres": CholmodGmres}[kind]()
         self.chosen = self._solvers[kind]
-        self.chosen.keep_last = self.keep_last
+        self.chosen.keep_last, self.chosen.coupled = self.keep_last, self.coupled
         if kind == "cholmod_gmres":
             self.chosen.forcing = self.forcing
         return self.chosen.solve(J, rhs)

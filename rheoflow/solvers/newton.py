@@ -53,7 +53,7 @@ class Newton:
         self.linearization = linearization
         self._linearize = linearization.residual_and_jacobian if linearization else system.residual_and_jacobian
         if getattr(system, "coupled", False):  # the predictor's tangent reuses the last step's factors
-            self.linear.keep_last = True
+            self.linear.keep_last = self.linear.coupled = True
 
     def start(self, x, law) -> float:
         self.R, self.J = self._linearize(x, law)
