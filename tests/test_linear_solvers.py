@@ -40,11 +40,15 @@ def test_auto_chooses_by_the_pattern_and_names_its_choice():
     band, _ = _banded(2000, 40, 40)  # 2-D-like: a wide band, cheap enough for the banded LU
     assert Auto().choose(band) == "banded"
     corners = sp.csc_matrix(([1.0, 1.0], ([0, 1999], [1999, 0])), shape=(2000, 2000))
-    wide = Auto().choose((band + corners).tocsc())  # work 2000 * 1999 * 3999 > BAND_WORK
-    assert wide == ("cholmod_gmres" if find_spec("cvxopt") else "superlu")
+    wide = (band + corners).tocsc()  # work 2000 * 1999 * 3999 > BAND_WORK
+    assert Auto().choose(wide) == "superlu"  # below CHOLMOD_FROM unknowns
+    large = Auto()
+    large.CHOLMOD_FROM = 1000
+    assert large.choose(wide) == ("cholmod_gmres" if find_spec("cvxopt") else "superlu")
     coupled = Auto()
+    coupled.CHOLMOD_FROM = 1000
     coupled.coupled = True  # a block Jacobian of several fields: the symmetric part is no preconditioner
-    assert coupled.choose((band + corners).tocsc()) == "superlu"
+    assert coupled.choose(wide) == "superlu"
 
 
 def test_the_automatic_choice_is_recorded_and_keeps_the_answer():

@@ -317,7 +317,12 @@ class Auto(LinearSolver):
     installed), ``superlu`` otherwise; :meth:`describe` names what it chose."""
 
     AMG_FROM = None  # unknowns from which to choose amg: never, as measured (see AMG)
-    CHOLMOD_FROM = 0  # unknowns from which a matrix too wide for the band goes to cholmod_gmres (if installed)
+    CHOLMOD_FROM = 40_000
+    """Unknowns from which a one-field matrix too wide for the band goes to cholmod_gmres (if cvxopt is
+    installed). Measured with auto, one run each: the heap's finest grids of 46,080 (288 x 320), 184,320 and
+    500,000 unknowns ran 1.17x, 1.20x and 1.29x faster than with SuperLU (docs/scaling.md); the split-bottom
+    cell 240 x 96 (23,040 unknowns, strongly damped Newton steps whose inexact tries are thrown away) ran
+    2.1x slower (13.2 s against 6.4 s), so it stays with SuperLU."""
     # banded LU's work n kl (kl + ku + 1) up to which auto takes it: measured on heap Jacobians (half channel,
     # one BLAS thread), banded against SuperLU per solve: 288 cells 0.05 / 0.71 ms, 2,880 cells 1.4 / 5.1 ms,
     # 11,520 cells (work 1.2e8) 20 / 36 ms, 24,000 (4.9e8) 100 / 129 ms, 46,080 (1.9e9) 303 / 355 ms; kept
