@@ -1,6 +1,6 @@
 """Cost against grid size: the paper's heap from 36 x 40 to 1000 x 1000 cells, one process per size.
 
-    python benchmarks/scaling.py [--max-cells 1000000] [--baseline-max 368640] [--configs default,lu,direct] [--write]
+    python benchmarks/scaling.py [--max-cells 1000000] [--baseline-max 368640] [--configs default,resolve,lu,direct] [--write]
 
 The scene is ``configs/heap/jop2006_fig3.yaml`` (Jop, Forterre & Pouliquen 2006, Fig. 3) on a fixed
 domain depth W (as ``benchmarks/heap.py``), so every grid discretises the same domain; grids are
@@ -16,7 +16,8 @@ Each size runs in a fresh interpreter (``subprocess``), which reports:
   hold. The goals' "GB" are read both ways: 1 GB = 954 MiB (10^9 bytes) or 1024 MiB (1 GiB).
 
 Three configurations side by side, interleaved size by size: ``default`` (rheoflow's defaults:
-``solver.linear_solver: auto``, ``solver.sequencing: auto``), ``lu`` (the same with ``auto`` never
+``solver.linear_solver: auto``, ``solver.sequencing: auto``), ``resolve`` (the defaults with the
+regularisation-error estimate by re-solves on every grid, no tangent), ``lu`` (the same with ``auto`` never
 choosing ``cholmod_gmres``, as without cvxopt installed: SuperLU beyond the band) and ``direct``
 (``linear_solver: superlu``, ``sequencing: false``: every continuation level on the finest grid, the
 cost before issue 14), the last up to ``--baseline-max`` cells. Printed: one table, the exponent ``p`` of time ~ cells^p fitted
@@ -37,8 +38,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "configs" / "heap" / "jop2006_fig3.yaml"
 GRIDS = [(36, 40), (72, 80), (144, 160), (288, 320), (576, 640), (1000, 1000)]
-CONFIGS = {"default": [], "lu": [], "direct": ["solver.linear_solver=superlu", "solver.sequencing=false"]}
-PATCHES = {"lu": "rheoflow.solvers.linear.Auto.CHOLMOD_FROM = None"}  # auto as without cvxopt
+CONFIGS = {"default": [], "resolve": [], "lu": [], "direct": ["solver.linear_solver=superlu", "solver.sequencing=false"]}
+PATCHES = {"lu": "rheoflow.solvers.linear.Auto.CHOLMOD_FROM = None",  # auto as without cvxopt
+           # the regularisation-error estimate by re-solves on every grid (no tangent from 100,000 cells)
+           "resolve": "import rheoflow.drivers.regularization_error as e; e.TANGENT_FROM = 10**18"}
 CHILD = r"""
 import json, resource, sys, time
 import rheoflow
@@ -234,7 +237,9 @@ def write(results, lines):
             "compare rows of one table). Scene: configs/heap/jop2006_fig3.yaml, fixed depth W; grids over the "
             "full width (the half channel is solved). `default` is rheoflow's defaults (`solver.linear_solver: "
             "auto`, `solver.sequencing: auto`; with cvxopt installed, `auto` takes `cholmod_gmres` beyond the "
-            "band), `lu` the same without `cholmod_gmres` (SuperLU beyond the band, as without cvxopt), "
+            "band; from 100,000 cells the regularisation-error estimate is the tangent in eps, one linear solve), "
+            "`resolve` the defaults with that estimate by re-solves on every grid (as before), "
+            "`lu` the same as default without `cholmod_gmres` (SuperLU beyond the band, as without cvxopt), "
             "`direct` every continuation level on the finest grid with SuperLU (the cost before issue 14). "
             "CPU is the process's CPU time of the run (less sensitive to the machine's other jobs than the "
             "wall time). Peak memory is the process's maximum resident set size (`ru_maxrss`, KiB on Linux), "
@@ -243,8 +248,9 @@ def write(results, lines):
             "What limits the growth: the finest grid's Newton steps (10-12 with grid sequencing, 24-28 "
             "without), each a factorisation whose cost grows faster than the grid (SuperLU's LU for the "
             "damped first steps; CHOLMOD's Cholesky of the symmetric part as GMRES preconditioner for the "
-            "full steps, where Eisenstat-Walker forcing terms allow an inexact solve), and as many again for "
-            "the regularisation-error estimate's re-solve at eps/10 on the finest grid "
+            "full steps, where Eisenstat-Walker forcing terms allow an inexact solve); the regularisation-error "
+            "estimate adds one linear solve from 100,000 cells (its tangent in eps; `resolve`: as many Newton "
+            "steps again, a re-solve at eps/10 on the finest grid) "
             "(docs/performance.md, \"Growth with the grid\"; docs/numerics.md, linear solvers).", "",
             "![time and peak memory against cells](performance/scaling_heap.png)", "",
             "Data: `performance/scaling_heap.csv` (and `.json`, which `--from-json` renders again)."]

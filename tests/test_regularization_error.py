@@ -175,3 +175,34 @@ def test_bingham_film_estimate_within_factor_3_of_the_exact_solve_on_the_same_gr
     assert exact.converged
     true = abs(regularised.diagnostics["flow_rate"] / exact.diagnostics["flow_rate"] - 1)
     assert true > 1e-3 and 1 / 3 < regularised.diagnostics["regularization_error"] / true < 3
+
+
+@pytest.mark.parametrize("scale", [1e-5, 1e-6])
+def test_the_tangent_estimate_of_large_grids_agrees_with_the_re_solve_and_the_truth(monkeypatch, scale):
+    """From TANGENT_FROM cells the estimate is one linear solve (the tangent in eps); here forced on a
+    small heap and checked against the re-solve estimate and against the vanishing-eps limit."""
+    from rheoflow.drivers import regularization_error as estimate
+
+    cfg = "configs/heap/jop2006_fig3.yaml"
+    base = ["solver.cells=[16, 20]", "geometry.depth=0.07526", f"rheology.regularization.scale={scale}"]
+    resolved = rheoflow.run(cfg, base)
+    monkeypatch.setattr(estimate, "TANGENT_FROM", 0)
+    tangent = rheoflow.run(cfg, base)
+    assert tangent.diagnostics["regularization_error_method"] == estimate.TANGENT_METHOD
+    assert resolved.diagnostics["regularization_error_method"] == estimate.METHOD
+    assert tangent.diagnostics["regularization_error_linear_solves"] == 1
+    ratio = tangent.diagnostics["regularization_error"] / resolved.diagnostics["regularization_error"]
+    assert 0.8 < ratio < 1.25, ratio
+    limit = rheoflow.run(cfg, ["solver.cells=[16, 20]", "geometry.depth=0.07526", "rheology.regularization.scale=1e-10",
+                               "solver.rtol=1e-10", "solver.continuation=[1e-1, 1e-3, 1e-5, 1e-7, 1e-9]"])
+    true = abs(tangent.diagnostics["flow_rate"] / limit.diagnostics["flow_rate"] - 1)
+    assert 1 / 3 < tangent.diagnostics["regularization_error"] / true < 3
+
+
+def test_a_tangent_estimate_above_the_warning_threshold_is_replaced_by_the_re_solves(monkeypatch):
+    from rheoflow.drivers import regularization_error as estimate
+
+    monkeypatch.setattr(estimate, "TANGENT_FROM", 0)
+    r = incline({"model": "mu_i"}, 20.91, 1e-4)  # mostly creep: the tangent is not trusted there
+    assert r.diagnostics["regularization_error"] > estimate.WARN_ABOVE
+    assert r.diagnostics["regularization_error_method"] == estimate.METHOD

@@ -37,6 +37,14 @@ WARN_ABOVE = 1e-2
 ZERO = 1e-6
 """An extrapolated value below this fraction of the answer counts as zero (the solves' precision)."""
 METHOD = f"re-solve at eps/{K:g} from the converged state, linear extrapolation in eps"
+TANGENT_FROM = 100_000
+"""Cells from which the estimate first tries the tangent in eps: the answer at eps/K predicted to first
+order from the converged one by one linear solve (``Solver.predict``), extrapolated as a re-solve is. Its
+Newton steps would cost as much as the finest grid's own (heap 1000 x 1000: about 40 % of the run). The
+tangent is kept where its estimate is at most ``WARN_ABOVE`` (there the error is small and linear in eps:
+creep in rigid zones is proportional to eps); otherwise the re-solves decide."""
+TANGENT_METHOD = (f"tangent in eps at the converged state (one linear solve) predicting eps/{K:g}, linear "
+                  "extrapolation in eps")
 
 
 def main_observable(geometry, observables: dict) -> str | None:
@@ -78,6 +86,9 @@ def estimate(geometry, solver, problem, result, observables: dict) -> dict:
             or not np.isfinite(observables[name])):  # an observable undefined here (no band): nothing to estimate
         return {}
     law = problem.rheology
+    tangent = _tangent(geometry, solver, problem, result, observables, name)
+    if tangent is not None:
+        return tangent
     values, state, iterations, solves, message = [observables[name]], result, 0, 0, None
     previous = law
     start = time.perf_counter()
@@ -101,12 +112,39 @@ def estimate(geometry, solver, problem, result, observables: dict) -> dict:
          "regularization_error_wall_time_s": time.perf_counter() - start}
     if len(values) < 2:
         return {**d, "regularization_error": math.nan, "regularization_error_message": message}
-    error = abs(values[0] - extrapolated)
     # extrapolated to zero (to the precision of the solves) or beyond: the answer is all regularisation
-    same_sign = extrapolated * values[0] > 0 and abs(extrapolated) > ZERO * abs(values[0])
-    d["regularization_error"] = error / abs(extrapolated) if same_sign else (0.0 if error == 0 else math.inf)
+    d["regularization_error"] = _relative(values[0], extrapolated)
     d["regularization_error_extrapolated"] = extrapolated
     return d
+
+
+def _relative(value, extrapolated) -> float:
+    """|value - extrapolated| / |extrapolated|; +inf where the extrapolation reaches zero or beyond."""
+    error = abs(value - extrapolated)
+    same_sign = extrapolated * value > 0 and abs(extrapolated) > ZERO * abs(value)
+    return error / abs(extrapolated) if same_sign else (0.0 if error == 0 else math.inf)
+
+
+def _tangent(geometry, solver, problem, result, observables, name) -> dict | None:
+    """The tangent estimate (:data:`TANGENT_FROM`), or None where it does not apply or is not trusted."""
+    if (math.prod(problem.shape) < TANGENT_FROM or not hasattr(solver, "predict")
+            or len(problem.fields) > 1):  # a coupled law's fluidity has no tangent here
+        return None
+    start = time.perf_counter()
+    law = problem.rheology
+    fine = dataclasses.replace(problem, rheology=law.with_eps(law.regularization.eps / K))
+    state = solver.predict(fine, initial=result.fields["u"], previous=law)
+    fields = {spec.name: state.fields[spec.name] for spec in fine.fields if spec.name in state.fields}
+    value = geometry.observables(fine, fields)[name]
+    extrapolated = value - (observables[name] - value) / (K - 1)
+    relative = _relative(observables[name], extrapolated)
+    if not relative <= WARN_ABOVE:
+        return None
+    return {"regularization_error": relative, "regularization_error_extrapolated": extrapolated,
+            "regularization_error_observable": name, "regularization_error_method": TANGENT_METHOD,
+            "regularization_error_levels": 1, "regularization_error_iterations": 0,
+            "regularization_error_linear_solves": 1,
+            "regularization_error_wall_time_s": time.perf_counter() - start}
 
 
 def warning_text(problem, diagnostics: dict) -> str | None:

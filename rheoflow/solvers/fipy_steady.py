@@ -153,6 +153,27 @@ class FipySteady(Solver):
                                                "linearization": "auto", "sequencing": False})
         return self._solve(problem, initial, quiet, previous, fields, reuse=True)
 
+    def predict(self, problem: Problem, initial: np.ndarray, previous) -> Result:
+        """The first-order prediction of the answer at ``problem``'s eps from the converged ``initial`` of
+        ``previous`` (the same law at another eps): one linear solve (:func:`tangent_predictor`), no
+        Newton step; on the system and linear solver of the last solve where it is the same grid. The
+        regularisation-error estimate's first try on large grids (rheoflow.drivers.regularization_error),
+        where a re-solve's Newton steps cost as much as the finest grid's own."""
+        from .continuation import Record
+        from .results import build_result, to_fipy_order
+
+        start = time.perf_counter()
+        reused = self._reused(problem)
+        system, linear = reused if reused else (build_system(problem), linear_solver(self.params.linear_solver))
+        q0 = system.momentum.from_velocity(to_fipy_order(np.asarray(initial, float)))
+        x = tangent_predictor(system, linear, system.initial(q0, problem.rheology), previous, problem.rheology)
+        rec = Record(linear_solves=1, converged=True)
+        result = build_result(system, x, rec, {"solver": self.name, "strategy": "tangent prediction in eps",
+                                               "linear_solver": linear.describe(),
+                                               "message": "first-order prediction in eps (one linear solve)"})
+        result.wall_time_s = time.perf_counter() - start
+        return result
+
     def _reused(self, problem):
         """The system and linear solver of the last solve where ``problem`` is the same grid and
         boundaries under another law (the re-solve of the regularisation-error estimate), else None.
