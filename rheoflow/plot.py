@@ -2,7 +2,7 @@
 
 - a time series (``/time``, transient runs): :func:`rheoflow.plot_transient.plot_time_series`;
 - a 2-D cross-section with surface profiles (the heap): the velocity field with the yield surface
-  (the stress criterion ``|tau| = tau_y``) and the flowing-thickness line, the free-surface velocity
+  (the stress criterion ``|tau| = tau_y``, or an exact answer's strain-rate support) and the flowing-thickness line, the free-surface velocity
   V_surf(y) and the flowing thickness h(y) across the channel, as in Jop, Forterre & Pouliquen,
   Nature 441, 727 (2006), Figs. 3-4;
 - a 0-D answer (homogeneous simple shear): its point on the law's flow curve;
@@ -48,7 +48,8 @@ def draw_cross_section(result, path):
 
     The creep below the yield surface decays over decades, so the colour scale is logarithmic over
     four decades below the maximum. The yield surface is the scene's flowing-thickness line (the
-    stress criterion ``|tau| = tau_y(P)`` interpolated between cells, docs/physics.md section 4); a
+    stress criterion ``|tau| = tau_y(P)`` interpolated between cells, docs/physics.md section 4, or the
+    strain-rate support of an exact answer: :func:`thickness_criterion` names which); a
     result without it gets the outline of its ``yielded`` cells, else a strain-rate threshold (the
     legend names which). V_surf(y) is drawn up to the walls, with the
     wall value of the boundary condition."""
@@ -67,9 +68,9 @@ def draw_cross_section(result, path):
                          norm=LogNorm(vmin=floor, vmax=top))
     fig.colorbar(mesh, ax=ax, label=label("u", result.unit("/fields/u")), extend="min")
     top_z = d.get("domain_depth", result.mesh["z"].max()) / d_grain
-    if "flowing_thickness_profile" in prof:  # the scene's own stress criterion, interpolated
+    if "flowing_thickness_profile" in prof:  # the scene's own criterion (stress, or an exact answer's support)
         ax.plot(prof["y"] / d_grain, top_z - prof["flowing_thickness_profile"] / d_grain, "w-", lw=1.3,
-                label=r"yield surface, $|\tau| = \tau_y(P)$")
+                label=f"yield surface, {thickness_criterion(result)}")
     else:
         mask, criterion = yield_mask(result)
         if mask is not None and 0 < mask.mean() < 1:
@@ -90,10 +91,19 @@ def draw_cross_section(result, path):
     ax.set_xlim(yw[0] / d_grain, yw[-1] / d_grain)
     ax = axes[2]
     ax.plot(prof["y"] / d_grain, prof["flowing_thickness_profile"] / d_grain, "k-")
-    ax.set(xlabel=r"$y/d$", ylabel=r"flowing thickness $h/d$", title=r"flowing layer ($|\tau| = \tau_y$)")
+    ax.set(xlabel=r"$y/d$", ylabel=r"flowing thickness $h/d$", title=f"flowing layer ({thickness_criterion(result)})")
     ax.set_ylim(bottom=0)
     ax.set_xlim(yw[0] / d_grain, yw[-1] / d_grain)
     return save(fig, path)
+
+
+def thickness_criterion(result) -> str:
+    """How the scene read its flowing thickness (the ``flowing_thickness_criterion`` diagnostic): the stress
+    criterion of a regularised answer, or the strain-rate support of an exact one (docs/heap.md)."""
+    said = str(result.diagnostics.get("flowing_thickness_criterion", ""))
+    if said.startswith("strain-rate support"):
+        return r"$\dot\gamma > 0$ (exact solve)"
+    return r"$|\tau| = \tau_y(P)$"
 
 
 def yield_mask(result):

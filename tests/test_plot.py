@@ -43,6 +43,15 @@ def test_default_output_beside_the_result_and_no_silent_overwrite(cli, plane_fil
     assert cli("plot", plane_file, "--overwrite")[0] == 0
 
 
+def test_the_heap_figure_names_how_its_yield_surface_was_read(heap_file):
+    from rheoflow.plot import thickness_criterion
+
+    exact = rheoflow.run({"geometry": {"kind": "heap", "theta_deg": 24.0},
+                          "rheology": {"regularization": {"kind": "none"}}, "solver": {"cells": [16, 20]}})
+    assert "exact" in thickness_criterion(exact)  # the strain-rate support, not a stress criterion
+    assert thickness_criterion(rheoflow.load(heap_file)) == r"$|\tau| = \tau_y(P)$"
+
+
 def test_missing_result_is_bad_input(cli, tmp_path):
     code, _, err = cli("plot", tmp_path / "none.h5")
     assert code == 2 and "not found" in err and not (tmp_path / "none.png").exists()
