@@ -88,6 +88,7 @@ class SuperLU(LinearSolver):
 
     def __init__(self):
         self._pattern = None  # _Pattern of the last matrix
+        self._last = None  # (lu, rows, cols, perm) of the last factorisation, where keep_last
 
     def solve(self, J, rhs):
         import scipy.sparse as sp
@@ -113,19 +114,28 @@ class SuperLU(LinearSolver):
         del data  # one copy of the matrix while SuperLU factorises it
         lu = spla.splu(A, permc_spec="NATURAL", diag_pivot_thresh=self.DIAG_PIVOT_THRESH,
                        relax=self.RELAX, panel_size=self.PANEL_SIZE, options={"SymmetricMode": True})
+        factors = (lu, rows, cols, pattern.perm)
         if self.keep_last:
-            self._last = (lu, rows, cols, pattern.perm)
-        x = np.empty(len(rhs))
-        x[pattern.perm] = lu.solve((rows * rhs)[pattern.perm])
-        return cols * x
+            self._last = factors
+        return _apply(factors, rhs)
 
     def solve_again(self, rhs):
-        if getattr(self, "_last", None) is None:
-            return None
-        lu, rows, cols, perm = self._last
-        x = np.empty(len(rhs))
-        x[perm] = lu.solve((rows * rhs)[perm])
-        return cols * x
+        return None if self._last is None else _apply(self._last, rhs)
+
+
+def _apply(factors, rhs):
+    """``J^-1 rhs`` from SuperLU's factors of the equilibrated, permuted ``P (rows J cols) P^T``."""
+    lu, rows, cols, perm = factors
+    x = np.empty(len(rhs))
+    x[perm] = lu.solve((rows * rhs)[perm])
+    return cols * x
+
+
+def same_pattern(B, indices, indptr) -> bool:
+    """True if the compressed matrix ``B`` has the sparsity pattern ``(indices, indptr)`` (the same arrays,
+    or equal ones): a Newton iteration keeps its patterns, and what is built per pattern is reused."""
+    return B.indices is indices or (len(B.indices) == len(indices) and np.array_equal(B.indptr, indptr)
+                                    and np.array_equal(B.indices, indices))
 
 
 class _Pattern:
@@ -145,9 +155,7 @@ class _Pattern:
 
     def fits(self, J) -> bool:
         shape, indices, indptr = self.key
-        return J.shape == shape and (J.indices is indices or (
-            len(J.indices) == len(indices) and np.array_equal(J.indptr, indptr)
-            and np.array_equal(J.indices, indices)))
+        return J.shape == shape and same_pattern(J, indices, indptr)
 
     def equilibrated(self, data):
         """The data scaled by ``rows`` (1 / the largest entry of each row), then by ``cols`` (of each
@@ -306,10 +314,14 @@ class AMG(LinearSolver):
         return x
 
 
-def amg_available() -> bool:
+def _installed(module: str) -> bool:
     from importlib.util import find_spec
 
-    return find_spec("pyamg") is not None
+    return find_spec(module) is not None
+
+
+def amg_available() -> bool:
+    return _installed("pyamg")
 
 
 class Auto(LinearSolver):
@@ -383,9 +395,7 @@ class Auto(LinearSolver):
 
 
 def cholmod_available() -> bool:
-    from importlib.util import find_spec
-
-    return find_spec("cvxopt") is not None
+    return _installed("cvxopt")
 
 
 class CholmodGmres(LinearSolver):
@@ -433,10 +443,8 @@ class CholmodGmres(LinearSolver):
         J = J.tocsc()
         if not J.has_canonical_format:
             J.sum_duplicates()
-        key = self._key
-        known = key is not None and (key[0] is J.indices or (len(key[0]) == len(J.indices) and np.array_equal(
-            key[0], J.indices) and np.array_equal(key[1], J.indptr)))
-        if not known:  # a new pattern (the next grid): the last one's Cholesky factor is freed first
+        if self._key is None or not same_pattern(J, *self._key):
+            # a new pattern (the next grid): the last one's Cholesky factor is freed first
             self._key = self._pattern = None
         if not self.forcing:  # an exact solve asked for
             return self._exact_solve(J, rhs)

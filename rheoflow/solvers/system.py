@@ -23,6 +23,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..problem import FieldSpec, Problem
+from .linear import same_pattern
 from .operators import Discretization
 
 FALL = 1e-3  # the largest relative fall of a positive field in one Newton step (System.advance)
@@ -247,10 +248,7 @@ class BlockLayout:
     def fits(self, rows) -> bool:
         for i, j, fmt, indices, indptr in self.blocks:
             B = rows[i][j]
-            if B is None or B.format != fmt:
-                return False
-            if not (len(B.indices) == len(indices) and np.array_equal(B.indptr, indptr)
-                    and np.array_equal(B.indices, indices)):
+            if B is None or B.format != fmt or not same_pattern(B, indices, indptr):
                 return False
         return sum(B is not None for row in rows for B in row) == len(self.blocks)
 
