@@ -101,21 +101,36 @@ def estimate(geometry, solver, problem, result, observables: dict) -> dict:
         if not state.converged:
             message = f"re-solve at eps/{K**level:g} did not converge: {state.attrs.get('message')}"
             break
-        fields = {spec.name: state.fields[spec.name] for spec in fine.fields if spec.name in state.fields}
-        values.append(geometry.observables(fine, fields)[name])
-        extrapolated = values[-1] - (values[-2] - values[-1]) / (K - 1)
+        values.append(_observe(geometry, fine, state, name))
+        extrapolated = _extrapolate(values[-2], values[-1])
         if abs(values[-2] - values[-1]) * K / (K - 1) <= abs(extrapolated):  # asymptotic: trust it
             break
-    d = {"regularization_error_observable": name, "regularization_error_method": METHOD,
-         "regularization_error_levels": len(values) - 1, "regularization_error_iterations": iterations,
-         "regularization_error_linear_solves": solves,
-         "regularization_error_wall_time_s": time.perf_counter() - start}
+    d = _cost(name, METHOD, len(values) - 1, iterations, solves, start)
     if len(values) < 2:
         return {**d, "regularization_error": math.nan, "regularization_error_message": message}
     # extrapolated to zero (to the precision of the solves) or beyond: the answer is all regularisation
     d["regularization_error"] = _relative(values[0], extrapolated)
     d["regularization_error_extrapolated"] = extrapolated
     return d
+
+
+def _observe(geometry, problem, state, name) -> float:
+    """The observable ``name`` of the answer ``state`` of ``problem`` (the scene computes it)."""
+    fields = {spec.name: state.fields[spec.name] for spec in problem.fields if spec.name in state.fields}
+    return geometry.observables(problem, fields)[name]
+
+
+def _extrapolate(coarse, fine) -> float:
+    """``O(0)`` from ``O(eps)`` and ``O(eps/K)``, linearly in eps (the module docstring)."""
+    return fine - (coarse - fine) / (K - 1)
+
+
+def _cost(name, method, levels, iterations, solves, start) -> dict:
+    """The diagnostics that say how an estimate was made and what it cost."""
+    return {"regularization_error_observable": name, "regularization_error_method": method,
+            "regularization_error_levels": levels, "regularization_error_iterations": iterations,
+            "regularization_error_linear_solves": solves,
+            "regularization_error_wall_time_s": time.perf_counter() - start}
 
 
 def _relative(value, extrapolated) -> float:
@@ -134,17 +149,12 @@ def _tangent(geometry, solver, problem, result, observables, name) -> dict | Non
     law = problem.rheology
     fine = dataclasses.replace(problem, rheology=law.with_eps(law.regularization.eps / K))
     state = solver.predict(fine, initial=result.fields["u"], previous=law)
-    fields = {spec.name: state.fields[spec.name] for spec in fine.fields if spec.name in state.fields}
-    value = geometry.observables(fine, fields)[name]
-    extrapolated = value - (observables[name] - value) / (K - 1)
+    extrapolated = _extrapolate(observables[name], _observe(geometry, fine, state, name))
     relative = _relative(observables[name], extrapolated)
     if not relative <= WARN_ABOVE:
         return None
-    return {"regularization_error": relative, "regularization_error_extrapolated": extrapolated,
-            "regularization_error_observable": name, "regularization_error_method": TANGENT_METHOD,
-            "regularization_error_levels": 1, "regularization_error_iterations": 0,
-            "regularization_error_linear_solves": 1,
-            "regularization_error_wall_time_s": time.perf_counter() - start}
+    return {**_cost(name, TANGENT_METHOD, 1, 0, 1, start), "regularization_error": relative,
+            "regularization_error_extrapolated": extrapolated}
 
 
 def warning_text(problem, diagnostics: dict) -> str | None:
