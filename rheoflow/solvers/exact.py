@@ -186,6 +186,7 @@ class ProximalSystem:
     def __init__(self, op, law):
         self.op, self.law = op, law
         self.tau_y = np.maximum(law.yield_stress(op.pressure), 0.0)
+        self._last = None  # (level, g, projection) of the last projection (project)
 
     # -- the proximal map Pi and its generalised derivative ---------------------------------------
 
@@ -209,7 +210,7 @@ class ProximalSystem:
     def project(self, level, g):
         """``(q, Pi(q), s, yielded)`` for ``q = lam + r g`` (the last one kept: a Newton step asks for
         the residual, the Jacobian and the energy at the same point)."""
-        last = getattr(self, "_last", None)
+        last = self._last
         if last is not None and last[0] is level and np.array_equal(last[1], g):
             return last[2]
         out = self._project(level, g)
@@ -424,6 +425,13 @@ def _support(strain, rtol, rate):
     return mag > rtol * max(mag.max(initial=0.0), rate)
 
 
+def _rigid_zones(op, x, strain, rtol, law):
+    """A converged multiplier answer with its rigid elements exact: ``d = 0`` off the support
+    (:func:`_support`), and each rigid zone at its one velocity (``op.rigid_velocity``)."""
+    strain = np.where(_support(strain, rtol, law.material.shear_rate_scale), strain, 0.0)
+    return op.rigid_velocity(x, strain), strain
+
+
 def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_search, progress, rec,
                       scales=(PENALTY_SCALE,), level_rtol=None):
     """Multiplier updates on ``prox`` (a :class:`ProximalSystem`) from ``x`` and the multiplier ``stress``
@@ -549,9 +557,7 @@ def _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line
         rec.multiplier_iterations, rec.path_eps, rec.path_error = rec.iterations, 0.0, 0.0
         rec.penalty_scale = DUAL_SCALES[-1]  # the last penalty's, in sqrt(g/d)
         if rec.converged:
-            yielded = _support(d, rtol, law.material.shear_rate_scale)
-            d = np.where(yielded, d, 0.0)
-            x = op.rigid_velocity(x, d)  # rigid zones at their one velocity (a static heap: u = 0)
+            x, d = _rigid_zones(op, x, d, rtol, law)  # a static heap: u = 0
             rec.method = "multipliers"
             return x, lam, d, rec
         fallback = f"dual-mesh P1 multipliers: {rec.message}; "
@@ -573,8 +579,8 @@ def _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line
         rec.method, rec.message, rec.floor_limited = "multipliers", polish.message, polish.floor_limited
         # as on the dual mesh: a face whose d is below the solve's tolerance is rigid (a face stress at
         # tau_y to round-off: d ~ 1e-16 1/s), and the cells its rigid faces join share one value
-        d = np.where(_support(d, rtol, law.material.shear_rate_scale), d, 0.0)
-        return prox.op.rigid_velocity(x, d), lam, d, rec
+        x, d = _rigid_zones(prox.op, x, d, rtol, law)
+        return x, lam, d, rec
     rec.message = (f"{fallback}exact limit by path following to eps = {rec.path_eps:.3g} 1/s (regularisation "
                    f"error {rec.path_error:.1e}); {polish.message}")
     return u, stress, strain, rec

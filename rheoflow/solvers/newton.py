@@ -145,7 +145,7 @@ class Newton:
         # kept: no factorisation for the tangent (heap 72 x 80, NGF: 19 -> 16 factorisations, one Newton
         # step fewer); the Jacobian at x where the solver keeps none
         again = getattr(self.linear, "solve_again", None)
-        t = again(-dR) if again is not None and getattr(self, "stepped", False) else None
+        t = again(-dR) if again is not None and self.stepped else None
         if t is None:
             t = self.linear.solve(self.J, -dR)
         with np.errstate(divide="ignore", invalid="ignore"):
