@@ -1,10 +1,8 @@
 """``rheoflow plot RESULT.h5``: the figure a result calls for, chosen from what the file holds.
 
 - a time series (``/time``, transient runs): :func:`rheoflow.plot_transient.plot_time_series`;
-- a 2-D cross-section with surface profiles (the heap): the velocity field with the yield surface
-  (the stress criterion ``|tau| = tau_y``, or an exact answer's strain-rate support) and the flowing-thickness line, the free-surface velocity
-  V_surf(y) and the flowing thickness h(y) across the channel, as in Jop, Forterre & Pouliquen,
-  Nature 441, 727 (2006), Figs. 3-4;
+- the scene's own figure where its geometry draws one (:meth:`rheoflow.geometry.base.Geometry.figure`;
+  the heap's cross-section, :mod:`rheoflow.geometry.heap_figure`);
 - a 0-D answer (homogeneous simple shear): its point on the law's flow curve;
 - a 1-D profile: u(z), with the exact profile where the result carries one.
 
@@ -27,9 +25,25 @@ def is_transient(result) -> bool:
     return bool(getattr(result, "time", None))
 
 
-def is_cross_section(result) -> bool:
-    return {"y", "z"} <= set(result.mesh) and "u" in result.fields and \
-        {"y", "surface_velocity_profile", "flowing_thickness_profile"} <= set(result.profiles)
+def scene_figure(result):
+    """The scene's own figure for ``result`` (:meth:`rheoflow.geometry.base.Geometry.figure`: the heap's
+    cross-section), or None where its geometry has none, is not installed here, or the result is not one."""
+    from .registry import REGISTRIES
+
+    kind = (result.config.get("geometry") or {}).get("kind") if isinstance(result.config, dict) else None
+    try:
+        geometry = REGISTRIES["geometry"].get(kind) if kind else None
+    except Exception:  # a plugin's scene not installed here: the generic figures
+        return None
+    return geometry.figure(result) if geometry is not None else None
+
+
+def is_scene_figure(result) -> bool:
+    return scene_figure(result) is not None
+
+
+def draw_scene_figure(result, path):
+    return scene_figure(result)(result, path)
 
 
 def is_profile(result) -> bool:
@@ -40,82 +54,6 @@ def draw_transient(result, path):
     from .plot_transient import plot_time_series
 
     return plot_time_series(result, path)
-
-
-@styled
-def draw_cross_section(result, path):
-    """Velocity field on a log colour scale with the yield surface, V_surf(y) and h(y) (paper Figs. 3-4).
-
-    The creep below the yield surface decays over decades, so the colour scale is logarithmic over
-    four decades below the maximum. The yield surface is the scene's flowing-thickness line (the
-    stress criterion ``|tau| = tau_y(P)`` interpolated between cells, docs/physics.md section 4, or the
-    strain-rate support of an exact answer: :func:`thickness_criterion` names which); a
-    result without it gets the outline of its ``yielded`` cells, else a strain-rate threshold (the
-    legend names which). V_surf(y) is drawn up to the walls, with the
-    wall value of the boundary condition."""
-    from matplotlib.colors import LogNorm
-
-    plt = pyplot()
-    d, prof, f = result.diagnostics, result.profiles, result.fields
-    d_grain = result.config.get("material", {}).get("d", 1.0)
-    y, z = result.mesh["y"] / d_grain, result.mesh["z"] / d_grain
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.0), gridspec_kw={"width_ratios": [1.5, 1, 1]})
-    ax = axes[0]
-    u = np.asarray(f["u"], float)
-    top = float(np.nanmax(u))
-    floor = top * 1e-4
-    mesh = ax.pcolormesh(y, z, np.clip(u, floor, None).T, shading="nearest",
-                         norm=LogNorm(vmin=floor, vmax=top))
-    fig.colorbar(mesh, ax=ax, label=label("u", result.unit("/fields/u")), extend="min")
-    top_z = d.get("domain_depth", result.mesh["z"].max()) / d_grain
-    if "flowing_thickness_profile" in prof:  # the scene's own criterion (stress, or an exact answer's support)
-        ax.plot(prof["y"] / d_grain, top_z - prof["flowing_thickness_profile"] / d_grain, "w-", lw=1.3,
-                label=f"yield surface, {thickness_criterion(result)}")
-    else:
-        mask, criterion = yield_mask(result)
-        if mask is not None and 0 < mask.mean() < 1:
-            ax.contour(y, z, mask.T.astype(float), levels=[0.5], colors="w", linewidths=1.2)
-            ax.plot([], [], "w-", lw=1.2, label=f"yield surface, {criterion}")
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(loc="lower right", facecolor="0.35", labelcolor="w", frameon=True, framealpha=0.8)
-    ax.grid(False)
-    ax.set(xlabel=r"$y/d$", ylabel=r"$z/d$", aspect="equal",
-           title=rf"$u(y, z)$ at $\theta$ = {value_text(d.get('theta_deg', float('nan')))} deg, "
-                 rf"$Q^*$ = {value_text(d.get('Q_star', float('nan')))}")
-    ax = axes[1]
-    yw, vw = wall_profile(result, "y", prof["y"], prof["surface_velocity_profile"])
-    ax.plot(yw / d_grain, vw, "k-")
-    ax.set(xlabel=r"$y/d$", ylabel=label("surface_velocity", result.unit("/diagnostics/surface_velocity_profile")),
-           title="free-surface velocity (no slip at the walls)")
-    ax.set_ylim(bottom=0)
-    ax.set_xlim(yw[0] / d_grain, yw[-1] / d_grain)
-    ax = axes[2]
-    ax.plot(prof["y"] / d_grain, prof["flowing_thickness_profile"] / d_grain, "k-")
-    ax.set(xlabel=r"$y/d$", ylabel=r"flowing thickness $h/d$", title=f"flowing layer ({thickness_criterion(result)})")
-    ax.set_ylim(bottom=0)
-    ax.set_xlim(yw[0] / d_grain, yw[-1] / d_grain)
-    return save(fig, path)
-
-
-def thickness_criterion(result) -> str:
-    """How the scene read its flowing thickness (the ``flowing_thickness_criterion`` diagnostic): the stress
-    criterion of a regularised answer, or the strain-rate support of an exact one (docs/heap.md)."""
-    said = str(result.diagnostics.get("flowing_thickness_criterion", ""))
-    if said.startswith("strain-rate support"):
-        return r"$\dot\gamma > 0$ (exact solve)"
-    return r"$|\tau| = \tau_y(P)$"
-
-
-def yield_mask(result):
-    """Cells that flow, and how that was decided: the result's ``yielded`` field (stress criterion), else
-    a strain rate above 1e-3 of its maximum."""
-    f = result.fields
-    if "yielded" in f:
-        return np.asarray(f["yielded"], bool), r"$|\tau| = \tau_y$"
-    if "shear_rate" in f:
-        rate = np.asarray(f["shear_rate"], float)
-        return rate > 1e-3 * np.nanmax(rate), r"$|\dot\gamma| = 10^{-3} \max|\dot\gamma|$"
-    return None, ""
 
 
 def wall_profile(result, axis, x, values):
@@ -196,7 +134,7 @@ def is_point(result) -> bool:
     return all(len(v) == 1 for v in result.mesh.values()) and {"shear_rate", "pressure"} <= set(result.diagnostics)
 
 
-FIGURES = [(is_transient, draw_transient), (is_cross_section, draw_cross_section), (is_point, draw_point),
+FIGURES = [(is_transient, draw_transient), (is_scene_figure, draw_scene_figure), (is_point, draw_point),
            (is_profile, draw_profile)]
 
 

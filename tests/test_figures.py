@@ -112,8 +112,9 @@ def test_heap_cross_section_log_scale_yield_surface_and_walls(monkeypatch, heap,
     from matplotlib.colors import LogNorm
 
     from rheoflow import plot
+    from rheoflow.geometry import heap_figure
 
-    kept = capture(monkeypatch, plot)
+    kept = capture(monkeypatch, heap_figure)  # the heap draws its own figure
     plot.plot_result(heap, tmp_path / "h.png")
     (fig,) = kept
     field, surface = fig.axes[0], fig.axes[1]

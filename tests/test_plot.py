@@ -2,7 +2,8 @@
 import pytest
 
 import rheoflow
-from rheoflow.plot import FIGURES, draw_cross_section, draw_profile, is_cross_section, is_profile
+from rheoflow.geometry.heap_figure import cross_section_for, draw_cross_section
+from rheoflow.plot import FIGURES, draw_profile, draw_scene_figure, is_profile, scene_figure
 
 pytest.importorskip("matplotlib")
 
@@ -24,8 +25,9 @@ def plane_file(tmp_path_factory):
 def test_dispatch_follows_the_contents(heap_file, plane_file):
     heap, plane = rheoflow.load(heap_file), rheoflow.load(plane_file)
     chosen = [next(draw for accepts, draw in FIGURES if accepts(r)) for r in (heap, plane)]
-    assert chosen == [draw_cross_section, draw_profile]
-    assert is_cross_section(heap) and not is_cross_section(plane) and is_profile(plane) and not is_profile(heap)
+    assert chosen == [draw_scene_figure, draw_profile] and scene_figure(heap) is draw_cross_section
+    assert cross_section_for(heap) is draw_cross_section and cross_section_for(plane) is None
+    assert scene_figure(plane) is None and is_profile(plane) and not is_profile(heap)
 
 
 def test_heap_figure_written_by_the_cli(cli, heap_file, tmp_path):
@@ -44,7 +46,7 @@ def test_default_output_beside_the_result_and_no_silent_overwrite(cli, plane_fil
 
 
 def test_the_heap_figure_names_how_its_yield_surface_was_read(heap_file):
-    from rheoflow.plot import thickness_criterion
+    from rheoflow.geometry.heap_figure import thickness_criterion
 
     exact = rheoflow.run({"geometry": {"kind": "heap", "theta_deg": 24.0},
                           "rheology": {"regularization": {"kind": "none"}}, "solver": {"cells": [16, 20]}})

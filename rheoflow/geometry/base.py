@@ -84,6 +84,13 @@ class Geometry(ABC):
         """Text printed after a headline value (key -> text): why it may differ from a paper's. None here."""
         return {}
 
+    @staticmethod
+    def figure(result):
+        """The scene's own figure for a ``result`` of it (``rheoflow plot``): a function ``draw(result,
+        path) -> Path``, or None for the generic figures of :mod:`rheoflow.plot` (a time series, a 0-D
+        answer on its flow curve, a 1-D profile). None here."""
+        return None
+
     def observing(self, problem: Problem) -> Observables:
         """The :class:`Observables` a problem of this scene carries (for the solvers' time series)."""
         return Observables(lambda fields: self.observables(problem, fields), dict(self.observable_units))

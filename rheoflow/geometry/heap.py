@@ -84,6 +84,13 @@ class Heap(Geometry):
                 "theta_found_deg": "slope found", "flowing_thickness_max": "max flowing thickness"}
     initial_depth_over_width = 1.0  # the automatic depth starts one width deep
 
+    @staticmethod
+    def figure(result):
+        """The cross-section of a steady heap result (:mod:`rheoflow.geometry.heap_figure`)."""
+        from .heap_figure import cross_section_for
+
+        return cross_section_for(result)
+
     # -- the reduced problem ---------------------------------------------------------------------
 
     def problem(self, rheology, cells):
