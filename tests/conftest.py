@@ -24,8 +24,11 @@ def cli(capsys):
 try:
     from hypothesis import settings as _hypothesis_settings
 
-    _hypothesis_settings.register_profile("default", max_examples=25, deadline=None, database=None)
-    _hypothesis_settings.register_profile("long", max_examples=600, deadline=None, database=None)
+    # no example database (a clean checkout every CI run): a failure prints its @reproduce_failure blob
+    _hypothesis_settings.register_profile("default", max_examples=25, deadline=None, database=None,
+                                          print_blob=True)
+    _hypothesis_settings.register_profile("long", max_examples=600, deadline=None, database=None,
+                                          print_blob=True)
     _hypothesis_settings.load_profile(os.environ.get("RHEOFLOW_HYPOTHESIS", "default"))
 except ImportError:  # hypothesis is a test extra; the property suite skips without it
     pass
