@@ -88,3 +88,26 @@ def test_jacobian_matches_finite_differences_with_cross_terms():
     assert np.abs(J.toarray() - fd).max() < 1e-6 * np.abs(fd).max()
     # the tangential gradient couples diagonal neighbours: a 9-point stencil in the interior
     assert max(np.diff(J.tocsr().indptr)) == 9
+
+
+@pytest.mark.parametrize("faces", [[np.linspace(0.0, 2.0, 21)], [np.linspace(0.0, 1.0, 9), np.linspace(-0.5, 0.3, 7)]])
+def test_uniform_axes_get_fipys_uniform_grid_with_the_same_geometry(faces):
+    """The closed-form geometry of FiPy's uniform grid equals that of the non-uniform grid of the same
+    widths; a graded axis keeps the non-uniform one."""
+    import fipy
+
+    from rheoflow.solvers._fipy import mesh_for
+
+    axes = [Axis(name, f) for name, f in zip("yz", faces)]
+    mesh = mesh_for(axes)
+    assert type(mesh).__name__.startswith("Uniform")
+    widths = {"dx": axes[0].widths} if len(axes) == 1 else {"dx": axes[0].widths, "dy": axes[1].widths}
+    general = (fipy.Grid1D if len(axes) == 1 else fipy.Grid2D)(**widths) + [[a.faces[0]] for a in axes]
+    assert not type(general).__name__.startswith("Uniform")
+    for name in ("cellCenters", "faceCenters", "faceNormals", "cellVolumes", "_faceAreas", "_cellDistances"):
+        a, b = (np.asarray(getattr(m, name).value if hasattr(getattr(m, name), "value") else getattr(m, name))
+                for m in (mesh, general))
+        assert np.allclose(a, b, rtol=1e-12, atol=1e-14), name
+    assert np.array_equal(np.ma.filled(mesh.faceCellIDs, -1), np.ma.filled(general.faceCellIDs, -1))
+    graded = [Axis("z", np.array([0.0, 0.1, 0.3, 0.6]))]
+    assert not type(mesh_for(graded)).__name__.startswith("Uniform")

@@ -19,6 +19,8 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
+import math
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -204,10 +206,17 @@ class System:
         return self.momentum.residual_floor(state["u"], law, self.face_fields(state))
 
     def reference_norm(self, law) -> float:
-        """|R(0)|_2 of the momentum rows: the driving forces, the scale of every relative residual."""
+        """|R(0)|_2 of the momentum rows: the driving forces, the scale of every relative residual.
+        NaN where forces that are not zero have a norm that underflows (cells so small that the
+        squares of their forces fall below the smallest double, e.g. a layer 1e-300 m deep): no
+        residual can be measured against it, so no level may be called converged."""
         state = self.split(self.rest(law))
         face = self.face_fields(state) if self.coupled else None
-        return max(np.linalg.norm(self.momentum.residual(state["u"], law, face)), 1e-300)
+        forces = self.momentum.residual(state["u"], law, face)
+        norm = np.linalg.norm(forces)
+        if norm == 0 and np.any(forces):
+            return math.nan
+        return max(norm, 1e-300)
 
 
 class BlockLayout:
