@@ -4,7 +4,7 @@ import pytest
 
 import rheoflow
 from rheoflow.problem import Axis
-from rheoflow.solvers.sequencing import coarsen, hierarchy, interpolate
+from rheoflow.solvers.sequencing import coarsen, face_families, hierarchy, interpolate, interpolate_faces
 
 
 def test_coarsening_keeps_every_other_face_and_the_extent():
@@ -34,6 +34,60 @@ def test_the_hierarchy_stops_at_the_coarsest_size():
     inside = ((fy >= cy.min()) & (fy <= cy.max()) & (fz >= cz.min()) & (fz <= cz.max())).ravel()
     up = interpolate(q, coarse, fine, 1)
     assert np.allclose(up[inside], (1 + linear["y"] * fy + linear["z"] * fz).ravel()[inside])  # exact for linear
+
+
+def _heap_problems(cells, coarsest=8):
+    from rheoflow.config import load_config
+
+    cfg = load_config(_heap(cells))
+    problem = cfg.geometry.cls(cfg.geometry.params, cfg.material).problem(cfg.build_rheology(), cfg.cells())
+    return hierarchy(problem, coarsest, 2)
+
+
+def test_face_fields_are_interpolated_family_by_family_exactly_for_linear_fields():
+    from rheoflow.solvers.operators import Discretization
+
+    fine, coarse = _heap_problems([64, 40])
+    xf_fine, xf_coarse = (np.asarray(Discretization.build(p).mesh.faceCenters.value) for p in (fine, coarse))
+    for p, xf in ((fine, xf_fine), (coarse, xf_coarse)):  # the families are FiPy's face order
+        points = np.concatenate([np.stack([g.ravel() for g in np.meshgrid(*f)]) for f in face_families(p)], axis=1)
+        assert np.allclose(points, xf)
+    field = lambda x: np.stack([1 + 3 * x[0] - 2 * x[1], -x[0] + 5 * x[1]])  # noqa: E731
+    up = interpolate_faces(field(xf_coarse), coarse, fine)
+    # within each family, between its outermost coarse points: exact; beyond them: held constant
+    inside = np.concatenate([np.logical_and(*[(g >= a.min()) & (g <= a.max()) for g, a in
+                                              zip(np.meshgrid(*f), c)]).ravel()
+                             for f, c in zip(face_families(fine), face_families(coarse))])
+    assert 0 < inside.sum() < len(inside)
+    assert np.allclose(up[:, inside], field(xf_fine)[:, inside])
+    cy, (fy, fz), top = coarse.axes[0].centres, xf_fine, xf_coarse[1].max()
+    beyond = (fy < cy.min()) & np.isclose(fz, top)  # faces on the top row nearer the wall than any coarse centre
+    assert beyond.any() and np.allclose(up[:, beyond], field(np.array([[cy.min()], [top]])))
+
+
+def _alphas(monkeypatch, **solver):
+    """The line search's step of every Newton step on the finest grid of a sequenced heap run."""
+    from rheoflow.solvers import newton
+
+    steps, accept = [], newton.Newton._accept
+    monkeypatch.setattr(newton.Newton, "_accept", lambda self, trial, dx, alpha, law, solves: steps.append(
+        (self.system.n_cells, alpha)) or accept(self, trial, dx, alpha, law, solves))
+    result = rheoflow.run(_heap([128, 128], sequencing=True, regularization_error=False, **solver))
+    finest = max(n for n, _ in steps)
+    return result, [a for n, a in steps if n == finest]
+
+
+def test_the_dual_variable_carried_between_grids_spares_the_damped_steps(monkeypatch):
+    carried, alphas = _alphas(monkeypatch)
+    from rheoflow.solvers import newton
+
+    monkeypatch.setattr(newton.PrimalDual, "carry", lambda self, *args: False)  # start from the velocity alone
+    fresh, damped = _alphas(monkeypatch)
+    assert carried.converged and fresh.converged
+    # from the velocity alone the line search cuts the first steps to 1/8; with the carried stress to 1/2 at most
+    assert min(alphas) >= 0.5 > min(damped)
+    assert sum(a < 1 for a in alphas) < sum(a < 1 for a in damped)
+    assert carried.diagnostics["Q_star"] == pytest.approx(fresh.diagnostics["Q_star"], rel=1e-8)
 
 
 def test_sequenced_and_direct_solves_agree_and_the_choice_is_recorded():
@@ -102,4 +156,8 @@ def test_eisenstat_walker_forcing_terms():
     newton.recent += [0.3 * 0.01]  # quadratic: tight
     assert newton.forcing() == pytest.approx(Newton.GAMMA * 1e-4)
     newton.alpha = 0.5  # after a damped step: exact again
+    assert newton.forcing() == 0.0
+    newton.carried, newton.recent, newton.alpha = True, [1.0], 0.0  # a carried start: its first step tight
+    assert newton.forcing() == Newton.CARRIED_FORCING
+    newton.recent, newton.alpha = [1.0, 0.5], 0.5  # a later cut step: exact
     assert newton.forcing() == 0.0

@@ -41,9 +41,14 @@ class Newton:
     GAMMA = 0.9  # Eisenstat-Walker forcing terms, for linear solvers that accept one (forcing)
     ETA_MAX = 1e-2  # heap 576 x 640: the exact solves' step counts (0.1: one more on the finest grid, same time)
 
+    CARRIED_FORCING = 1e-4  # the first step from a carried start (carry); heap 576 x 640, finest grid: 11 steps, as exact (1e-2: 16)
+
     near = False
     """True where every level starts next to its solution (a re-solve from a converged neighbour):
     then the first step may be inexact too (:meth:`forcing`)."""
+    carried = False
+    """True where the level starts from a coarser grid's answer and dual variable (:meth:`carry`): its
+    first step is solved to ``CARRIED_FORCING``, not exactly (:meth:`forcing`)."""
 
     def __init__(self, system, linear: LinearSolver | None = None, line_search: bool = True,
                  linearization=None):
@@ -64,6 +69,13 @@ class Newton:
         self.alpha = 1.0 if self.near else 0.0  # no full step yet: the first is solved exactly
         return r
 
+    def carry(self, coarse: "Newton", source, target, law) -> None:
+        """Start from the state of ``coarse``, the iteration that solved ``law`` on the coarser grid of
+        ``source`` (grid sequencing, :func:`rheoflow.solvers.sequencing.sequenced`): its linearisation's
+        dual variable, interpolated to ``target``'s grid (:meth:`PrimalDual.carry`)."""
+        if self.linearization is not None and coarse.linearization is not None:
+            self.carried = self.linearization.carry(coarse.linearization, source, target, law)
+
     def forcing(self) -> float:
         """The relative residual an inexact linear solve must reach at this step: choice 2 of
         Eisenstat & Walker (SIAM J. Sci. Comput. 17, 16 (1996)) with Kelley's safeguard (Iterative
@@ -73,10 +85,13 @@ class Newton:
         Before the first full step of a level (unless :attr:`near`) and after a step the line
         search cut, 0 (an exact solve): there the direction decides where the damped iteration goes
         (heap 288 x 320, finest grid: inexact steps there took 16 Newton steps instead of 10;
-        1000 x 1000: two inexact steps from the interpolated start led to 21 instead of 12)."""
+        1000 x 1000: two inexact steps from the interpolated start led to 21 instead of 12). From a
+        carried start (:attr:`carried`) the first step is solved to ``CARRIED_FORCING`` instead: the
+        carried stress leaves no damped phase, and the direction needs no more (heap 576 x 640: the
+        same 11 steps on the finest grid, no SuperLU factorisation beside the Cholesky one)."""
         if self.alpha < 1:
             self.eta = None
-            return 0.0
+            return self.CARRIED_FORCING if self.carried and len(self.recent) == 1 else 0.0
         if self.eta is None or len(self.recent) < 2:
             eta = self.ETA_MAX
         else:
@@ -208,6 +223,23 @@ class PrimalDual:
         d = self.disc
         g = d.face_gradient(u)
         self.w = law.yield_stress(d.face_pressure) * law.regularization.factor(np.linalg.norm(g, axis=0)) * g
+
+    def carry(self, coarse: "PrimalDual", source, target, law) -> bool:
+        """Start from the dual variable of ``coarse`` (converged for ``law`` on ``source``'s coarser grid),
+        interpolated to ``target``'s faces and projected onto ``|w| <= tau_y``. The stress is as smooth
+        as the velocity where the strain rate is not: started from the consistent value of the
+        interpolated velocity instead, the first Newton steps on each finer grid were cut by the line
+        search to 1/16-1/2 (heap 576 x 640: four damped steps per grid, none with the carried stress;
+        128 x 128: three to five, two of 1/2 with it).
+        Returns whether a dual variable was carried."""
+        from .sequencing import interpolate_faces
+
+        if coarse.w is None:
+            return False
+        w = interpolate_faces(coarse.w, source, target)
+        tau_y = law.yield_stress(self.disc.face_pressure)
+        self.w = w * np.minimum(1.0, tau_y / np.maximum(np.linalg.norm(w, axis=0), 1e-300))
+        return True
 
     def residual_and_jacobian(self, u, law):
         d = self.disc

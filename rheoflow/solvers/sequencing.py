@@ -16,7 +16,9 @@ direct continuation there: only the starting point of its Newton iteration diffe
 Grids: each coarser grid keeps every other face of the finer one along every axis with more than
 ``coarsest`` cells (graded spacings stay graded, a domain's extent is kept exactly), down to
 ``coarsest`` cells per axis. Interpolation between grids is separable piecewise-linear in the cell
-centres (constant beyond the outer centres), field by field. A grid whose solve fails ends the sequence: its answer is interpolated to the finest
+centres (constant beyond the outer centres), field by field; an iteration with a state of its own
+(the primal-dual Newton's dual variable on the faces) takes it from the coarser grid's iteration
+(``carry``; faces by :func:`interpolate_faces`). A grid whose solve fails ends the sequence: its answer is interpolated to the finest
 grid and returned unconverged, with the failing grid named in the message.
 """
 from __future__ import annotations
@@ -63,22 +65,48 @@ def _interpolation(source: np.ndarray, target: np.ndarray):
     return lo, hi, w
 
 
+def _resample(values: np.ndarray, sources, targets) -> np.ndarray:
+    """``values`` on the tensor grid of the points ``sources`` (one array per axis, the first axis
+    fastest, i.e. the last array index) resampled onto the points ``targets``, axis by axis."""
+    for k, (a, b) in enumerate(zip(sources, targets)):
+        axis = values.ndim - 1 - k
+        lo, hi, w = _interpolation(a, b)
+        shape_w = [1] * values.ndim
+        shape_w[axis] = len(w)
+        w = w.reshape(shape_w)
+        values = np.take(values, lo, axis=axis) * (1 - w) + np.take(values, hi, axis=axis) * w
+    return values
+
+
 def interpolate(x: np.ndarray, source: Problem, target: Problem, n_fields: int) -> np.ndarray:
     """The stacked unknowns ``x`` (FiPy cell order, ``n_fields`` fields) of ``source``'s grid on
     ``target``'s grid."""
-    shape = source.shape
-    parts = []
-    for q in np.split(np.asarray(x, float), n_fields):
-        values = q.reshape(shape[::-1])  # FiPy order: the first axis fastest, i.e. the last index here
-        for k, (a, b) in enumerate(zip(source.axes, target.axes)):
-            axis = values.ndim - 1 - k
-            lo, hi, w = _interpolation(a.centres, b.centres)
-            shape_w = [1] * values.ndim
-            shape_w[axis] = len(w)
-            w = w.reshape(shape_w)
-            values = np.take(values, lo, axis=axis) * (1 - w) + np.take(values, hi, axis=axis) * w
-        parts.append(values.reshape(-1))
-    return np.concatenate(parts)
+    centres = lambda p: [a.centres for a in p.axes]  # noqa: E731
+    return np.concatenate([_resample(q.reshape(source.shape[::-1]), centres(source), centres(target)).reshape(-1)
+                           for q in np.split(np.asarray(x, float), n_fields)])
+
+
+def face_families(problem: Problem) -> list[list[np.ndarray]]:
+    """The faces of ``problem``'s grid in FiPy's order, as tensor grids of points: in 1-D the faces; in
+    2-D first the faces normal to the second axis (at the first axis's centres and the second's faces),
+    then those normal to the first (at its faces and the second's centres)."""
+    axes = problem.axes
+    if len(axes) == 1:
+        return [[axes[0].faces]]
+    x, y = axes
+    return [[x.centres, y.faces], [x.faces, y.centres]]
+
+
+def interpolate_faces(w: np.ndarray, source: Problem, target: Problem) -> np.ndarray:
+    """A vector field on the faces (``(dim, n_faces)``, FiPy face order) of ``source``'s grid on
+    ``target``'s: piecewise-linear within each family of faces (:func:`face_families`)."""
+    parts, start = [], 0
+    for points, new in zip(face_families(source), face_families(target)):
+        shape = [len(p) for p in points][::-1]
+        block = w[:, start:start + int(np.prod(shape))].reshape(len(w), *shape)
+        start += int(np.prod(shape))
+        parts.append(_resample(block, points, new).reshape(len(w), -1))
+    return np.concatenate(parts, axis=1)
 
 
 def sequenced(problem: Problem, levels, x0, make, rtol, max_iterations, coarsest, max_grids,
@@ -97,8 +125,11 @@ def sequenced(problem: Problem, levels, x0, make, rtol, max_iterations, coarsest
     total, grids = Record(), []
     for k, p in enumerate(problems):
         if k:
+            coarse = iteration
             system, iteration = make(p)
             x = interpolate(x, problems[k - 1], p, len(system.names))
+            if hasattr(iteration, "carry"):  # the iteration's own state (a dual variable) comes along
+                iteration.carry(coarse, problems[k - 1], p, levels[-1])
         run = levels if k == 0 else levels[-1:]  # measured: redoing the last two levels costs more
         report = progress if k == 0 or progress is None else \
             (lambda _k, _n, r, tol, rec: progress(len(levels) - 1, len(levels), r, tol, rec))
