@@ -161,3 +161,6 @@ def test_eisenstat_walker_forcing_terms():
     assert newton.forcing() == Newton.CARRIED_FORCING
     newton.recent, newton.alpha = [1.0, 0.5], 0.5  # a later cut step: exact
     assert newton.forcing() == 0.0
+    newton.alpha, newton.eta, newton.recent = 1.0, 1e-3, [1e-3, 1e-6]  # quadratic: 0.9e-6 by the rule ...
+    newton.goal = 1e-8
+    assert newton.forcing() == pytest.approx(0.5 * 1e-8 / 1e-6)  # ... but half the way to the goal is enough

@@ -67,6 +67,8 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
             if k > 0 and predict is not None:
                 x, solves = predict(x, levels[k - 1], law)
                 rec.linear_solves += solves
+            if hasattr(iteration, "goal"):
+                iteration.goal = tol * ref
             r = iteration.start(x, law) / ref
             while r > tol or not math.isfinite(r):
                 if not math.isfinite(r):

@@ -35,7 +35,9 @@ from .base import Cells, CellsField, LinearSolverField, ThreadsField, Solver, li
 SEQUENCING_FROM = 10000  # cells; measured on the heap: 2,880 cells 0.61 s direct vs 0.72 s sequenced, 11,520 cells 2.93 vs 2.25 s
 COLLECT_FROM = 10000  # cells from which the system's build ends with a garbage collection (build_system)
 MMAP_FROM = 100000  # cells from which large blocks are mapped and unmapped, not kept by malloc (build_system)
-MMAP_THRESHOLD = 4 << 20  # bytes: heap 1000 x 1000 peak 1820 -> 1610 MiB (1 MiB: 1551 MiB, more page faults)
+MMAP_THRESHOLD = 16 << 20  # bytes; heap 1000 x 1000 (with cvxopt / without): 24.0 s, 1704 MiB / 36.9 s, 1750 MiB
+# (4 MiB: 25.5 s, 1593 / 38.1 s, 1695, large arrays faulted in again each Newton step; 32 MiB: 24.5 s,
+# 1728 / 36.0 s, 1834, near the 2 GB goal); 576 x 640: 4 MiB 7.9 s, 32 MiB 7.3 s
 
 
 def build_system(problem):
@@ -234,6 +236,7 @@ class FipySteady(Solver):
             if predicted:  # heap 72 x 80, eps/10: 7 Newton steps after it instead of 10
                 x0 = tangent_predictor(system, linear, x0, previous, law)
             iteration = Newton(system, linear, p.line_search, linearization)
+            iteration.eliminate()
             # a re-solve starts from a converged neighbour: inexact from its first step (heap 576 x 640:
             # no SuperLU factorisation in the estimate, whose peak memory it set, 874 against 759 MiB)
             iteration.near = predicted
@@ -256,7 +259,9 @@ class FipySteady(Solver):
                     if grid is problem:
                         return system, iteration
                     s = build_system(grid)
-                    return s, Newton(s, linear, p.line_search, linearization and PrimalDual(s.momentum))
+                    newton = Newton(s, linear, p.line_search, linearization and PrimalDual(s.momentum))
+                    newton.eliminate()
+                    return s, newton
 
                 system, x, rec, grids = sequenced(problem, levels, None if initial is None else x0, make,
                                                   p.rtol, max_iterations, p.sequencing_coarsest,
@@ -266,8 +271,14 @@ class FipySteady(Solver):
                                       progress=_reporter(bar, scales))
                 grids = []
         rec.linear_solves += int(predicted)  # the predictor's solve
-        settings["sequencing"] = ", ".join(f"{'x'.join(map(str, g['shape']))}: {g['iterations']} iterations"
-                                           for g in grids) if grids else "off"
+        settings["sequencing"] = ", ".join(
+            f"{'x'.join(map(str, g['shape']))}: {g['iterations']} iterations" + (f" (+{g['local']} local)" if g["local"] else "")
+            for g in grids) if grids else "off"
+        if p.strategy == "newton":
+            local = sum(g["local"] for g in grids) if grids else \
+                (iteration.elimination.iterations if iteration.elimination else 0)
+            settings["nonlinear_elimination"] = (f"{local} local Newton steps on the residual's support "
+                                                 f"(rheoflow.solvers.elimination)" if local else "off")
         if p.strategy == "newton":  # after the solve: an automatic choice names what it used
             settings["linear_solver"] = linear.describe()
             if not system.coupled:

@@ -46,6 +46,9 @@ class Newton:
     near = False
     """True where every level starts next to its solution (a re-solve from a converged neighbour):
     then the first step may be inexact too (:meth:`forcing`)."""
+    goal = 0.0
+    """The residual norm the level must reach (set by the continuation; 0: unknown), for the
+    safeguard against oversolving in :meth:`forcing`."""
     carried = False
     """True where the level starts from a coarser grid's answer and dual variable (:meth:`carry`): its
     first step is solved to ``CARRIED_FORCING``, not exactly (:meth:`forcing`)."""
@@ -57,6 +60,7 @@ class Newton:
         self.line_search = line_search
         self.linearization = linearization
         self._linearize = linearization.residual_and_jacobian if linearization else system.residual_and_jacobian
+        self.elimination = None  # LocalElimination, where Newton.eliminate asked for it
         if getattr(system, "coupled", False):  # the predictor's tangent reuses the last step's factors
             self.linear.keep_last = self.linear.coupled = True
 
@@ -98,6 +102,8 @@ class Newton:
             eta = self.GAMMA * (self.recent[-1] / self.recent[-2]) ** 2
             if self.GAMMA * self.eta**2 > 0.1:
                 eta = max(eta, self.GAMMA * self.eta**2)
+            if self.goal:  # no oversolving of the last step: half the way to the goal is enough
+                eta = max(eta, 0.5 * self.goal / self.recent[-1])
         self.eta = min(self.ETA_MAX, eta)
         return self.eta
 
@@ -105,7 +111,18 @@ class Newton:
         trial = self.system.advance(x, dx, alpha) if hasattr(self.system, "advance") else x + alpha * dx
         return trial, np.linalg.norm(self.system.residual(trial, law))
 
+    def eliminate(self) -> None:
+        """Start every global step after a level's first with local Newton steps on the support of the
+        residual (:mod:`rheoflow.solvers.elimination`), where it applies."""
+        from .elimination import LocalElimination
+
+        if LocalElimination.applies(self.system, self.linearization):
+            self.elimination = LocalElimination(self.system, self.linearization)
+
     def step(self, x, law):
+        if self.elimination is not None and len(self.recent) > 1:
+            # |R| before it stays the reference of this step's tests: elimination and step are one iteration
+            x = self.elimination.run(self, x, law)
         solves, inexact = 1, hasattr(self.linear, "takes_forcing") and self.linear.takes_forcing(self.J)
         if inexact:
             self.linear.forcing = eta = self.forcing()

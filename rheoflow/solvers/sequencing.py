@@ -116,8 +116,8 @@ def sequenced(problem: Problem, levels, x0, make, rtol, max_iterations, coarsest
     ``make(problem) -> (system, iteration)`` builds the discrete system and its nonlinear iteration on
     one grid. ``x0`` (unknowns on the finest grid, or None) is carried down to the coarsest grid,
     where the whole continuation ``levels`` runs; every finer grid then solves at ``levels[-1]`` from
-    the interpolated answer. ``grids`` lists, finest last, each grid's shape, Newton iterations and
-    linear solves."""
+    the interpolated answer. ``grids`` lists, finest last, each grid's shape, Newton iterations,
+    linear solves and local Newton steps (``local``: :mod:`rheoflow.solvers.elimination`)."""
     problems = hierarchy(problem, coarsest, max_grids)[::-1]  # coarsest first
     system, iteration = make(problems[0])
     x = system.initial(None, levels[-1]) if x0 is None else \
@@ -138,7 +138,9 @@ def sequenced(problem: Problem, levels, x0, make, rtol, max_iterations, coarsest
         total.iterations += rec.iterations
         total.linear_solves += rec.linear_solves
         total.history += rec.history
-        grids.append({"shape": p.shape, "iterations": rec.iterations, "linear_solves": rec.linear_solves})
+        elimination = getattr(iteration, "elimination", None)
+        grids.append({"shape": p.shape, "iterations": rec.iterations, "linear_solves": rec.linear_solves,
+                      "local": elimination.iterations if elimination else 0})
         total.message, total.floor, total.floor_limited = rec.message, rec.floor, rec.floor_limited
         if not rec.converged:
             total.message = f"grid {'x'.join(map(str, p.shape))}: {rec.message}"
