@@ -15,12 +15,12 @@ Each size runs in a fresh interpreter (``subprocess``), which reports:
   so the tables give MiB = 2^20 bytes), interpreter and libraries included, i.e. what the machine must
   hold. The goals' "GB" are read both ways: 1 GB = 954 MiB (10^9 bytes) or 1024 MiB (1 GiB).
 
-Three configurations side by side, interleaved size by size: ``default`` (rheoflow's defaults:
+Configurations side by side (``--configs``; all four by default), interleaved size by size: ``default`` (rheoflow's defaults:
 ``solver.linear_solver: auto``, ``solver.sequencing: auto``), ``resolve`` (the defaults with the
 regularisation-error estimate by re-solves on every grid, no tangent), ``lu`` (the same with ``auto`` never
 choosing ``cholmod_gmres``, as without cvxopt installed: SuperLU beyond the band) and ``direct``
 (``linear_solver: superlu``, ``sequencing: false``: every continuation level on the finest grid, the
-cost before issue 14), the last up to ``--baseline-max`` cells. Printed: one table, the exponent ``p`` of time ~ cells^p fitted
+cost before issue 14 but for the nonlinear elimination, which applies to it too), the last up to ``--baseline-max`` cells. Printed: one table, the exponent ``p`` of time ~ cells^p fitted
 from 144 x 160 up, and the goal ratios (576 x 640 against 144 x 160; one million cells). ``--write``
 also writes ``docs/scaling.md`` with the table, a CSV and a log-log figure beside it in
 ``docs/performance/``. The machine is shared: absolute times drift, compare rows of one run.
@@ -159,6 +159,9 @@ def figure(results, path: Path):
         c0, t0 = ref[0]["cells"], ref[0]["time"]
         xs = [c0, max(r["cells"] for r in ref)]
         ax.loglog(xs, [t0 * (x / c0) for x in xs], "k:", lw=1, label="linear in cells")
+    # the issue's goals at one million cells: under 60 s and 2 GB (1907 MiB = 2e9 bytes)
+    ax.plot([1e6], [60.0], "kv", ms=7, mfc="none", label="goal at 10^6 cells: 60 s")
+    am.plot([1e6], [1907.0], "kv", ms=7, mfc="none", label="goal at 10^6 cells: 2 GB")
     ax.set_xlabel("cells (full width, n_y x n_z)")
     ax.set_ylabel("wall time of rheoflow.run [s]")
     ax.set_title("Heap, Jop et al. 2006 Fig. 3: cost")
@@ -236,22 +239,25 @@ def write(results, lines):
             f"{platform.machine()}, {os.cpu_count()} cores, shared with other jobs (absolute times drift; "
             "compare rows of one table). Scene: configs/heap/jop2006_fig3.yaml, fixed depth W; grids over the "
             "full width (the half channel is solved). `default` is rheoflow's defaults (`solver.linear_solver: "
-            "auto`, `solver.sequencing: auto`; with cvxopt installed, `auto` takes `cholmod_gmres` beyond the "
-            "band; from 100,000 cells the regularisation-error estimate is the tangent in eps, one linear solve), "
-            "`resolve` the defaults with that estimate by re-solves on every grid (as before), "
-            "`lu` the same as default without `cholmod_gmres` (SuperLU beyond the band, as without cvxopt), "
-            "`direct` every continuation level on the finest grid with SuperLU (the cost before issue 14). "
+            "auto`, `solver.sequencing: auto`; with cvxopt installed, `auto` takes `cholmod_gmres` from 40,000 "
+            "unknowns; grid sequencing carries the dual variable between grids; from 40,000 cells nonlinear "
+            "elimination of the residual's support; from 100,000 cells the regularisation-error estimate is the "
+            "tangent in eps, one linear solve), `resolve` (where run) the defaults with that estimate by "
+            "re-solves on every grid, `lu` the same as default without `cholmod_gmres` (SuperLU beyond the band, "
+            "as without cvxopt), `direct` every continuation level on the finest grid with SuperLU, no grid "
+            "sequencing (the cost before issue 14 but for the elimination, which applies to it too). "
             "CPU is the process's CPU time of the run (less sensitive to the machine's other jobs than the "
             "wall time). Peak memory is the process's maximum resident set size (`ru_maxrss`, KiB on Linux), "
             "given in MiB = 2^20 bytes.", "",
             *lines, "", *goals(results), "",
-            "What limits the growth: the finest grid's Newton steps (10-12 with grid sequencing, 24-28 "
-            "without), each a factorisation whose cost grows faster than the grid (SuperLU's LU for the "
-            "damped first steps; CHOLMOD's Cholesky of the symmetric part as GMRES preconditioner for the "
-            "full steps, where Eisenstat-Walker forcing terms allow an inexact solve); the regularisation-error "
-            "estimate adds one linear solve from 100,000 cells (its tangent in eps; `resolve`: as many Newton "
-            "steps again, a re-solve at eps/10 on the finest grid) "
-            "(docs/performance.md, \"Growth with the grid\"; docs/numerics.md, linear solvers).", "",
+            "What limits the growth: the finest grid's global Newton steps (6 with grid sequencing and "
+            "nonlinear elimination from 40,000 cells, 11 on the finest grid of 144 x 160; 24-28 without "
+            "sequencing), each a factorisation whose cost grows faster than the grid (CHOLMOD's Cholesky of the "
+            "symmetric part as GMRES preconditioner, where Eisenstat-Walker forcing terms allow an inexact "
+            "solve; SuperLU's LU without cvxopt); the regularisation-error estimate adds one linear solve from "
+            "100,000 cells (its tangent in eps) and a re-solve at eps/10 below "
+            "(docs/performance.md, \"Growth with the grid\"; docs/numerics.md, grid sequencing and linear "
+            "solvers).", "",
             "![time and peak memory against cells](performance/scaling_heap.png)", "",
             "Data: `performance/scaling_heap.csv` (and `.json`, which `--from-json` renders again)."]
     (docs / "scaling.md").write_text("\n".join(head) + "\n")
