@@ -13,7 +13,7 @@ Each global step of a level after its first (``Newton.step``) starts with :meth:
 
 - ``S``: the fewest cells that carry ``SHARE`` of ``|R|^2``, grown by ``LAYERS`` rings of the
   Jacobian's stencil; skipped where they are more than ``MAX_FRACTION`` of the grid (the residual is
-  not local) or fewer than ``MIN_CELLS``.
+  not local).
 - a patch of the discretisation (:class:`Patch`): the rows whose residual a change of ``u`` on ``S``
   can change (the cells of the faces whose gradient stencil reaches ``S``), all their faces, and the
   cells those faces' stencils read. Its residual equals the grid's on those rows, so the grid's
@@ -37,7 +37,6 @@ FROM = 40_000  # cells: below, a global step (banded LU) costs as little as the 
 SHARE = 0.99  # of |R|^2 the selected cells carry
 LAYERS = 2  # rings of the 9-point stencil around them
 MAX_FRACTION = 0.05  # of the grid's cells: beyond it the residual is not local, no elimination
-MIN_CELLS = 1
 ITERATIONS = 5  # local Newton steps per global step
 GOAL = 0.1  # local steps stop once the residual is below this fraction of its value at the start
 
@@ -118,7 +117,7 @@ class LocalElimination:
             return None
         order = np.argsort(a2)[::-1]
         k = int(np.searchsorted(np.cumsum(a2[order]), SHARE * total)) + 1
-        if k > MAX_FRACTION * len(R) or k < MIN_CELLS:
+        if k > MAX_FRACTION * len(R):
             return None
         mask = np.zeros(len(R), bool)
         mask[order[:k]] = True

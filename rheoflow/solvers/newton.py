@@ -14,6 +14,11 @@ chooses for large 2-D grids), the iteration is an inexact Newton method: each fu
 to the relative residual of Eisenstat and Walker's forcing term (:meth:`Newton.forcing`), the damped
 phase exactly, and an inexact step that does not lower the residual is solved again exactly
 (docs/numerics.md, "Linear solvers").
+
+On the finer grids of a sequence the iteration starts from the coarser grid's dual variable
+(:meth:`Newton.carry`), and on large Cartesian grids each global step after a level's first begins
+with local Newton steps on the residual's support (:meth:`Newton.eliminate`,
+:mod:`rheoflow.solvers.elimination`).
 """
 from __future__ import annotations
 
@@ -85,7 +90,10 @@ class Newton:
         Eisenstat & Walker (SIAM J. Sci. Comput. 17, 16 (1996)) with Kelley's safeguard (Iterative
         Methods for Linear and Nonlinear Equations, SIAM 1995, sect. 6.3),
         ``eta = GAMMA (|R_k| / |R_k-1|)^2``, not below ``GAMMA eta_prev^2`` where that exceeds 0.1,
-        at most ``ETA_MAX``: loose while the residual falls slowly, tight as Newton turns quadratic.
+        at most ``ETA_MAX``: loose while the residual falls slowly, tight as Newton turns quadratic;
+        and, where the continuation set the level's :attr:`goal`, not below ``0.5 goal / |R_k|``, half
+        the way to it (Kelley 1995, sect. 6.3: no oversolving of the last step; heap 576 x 640: 14 -> 8
+        GMRES iterations there).
         Before the first full step of a level (unless :attr:`near`) and after a step the line
         search cut, 0 (an exact solve): there the direction decides where the damped iteration goes
         (heap 288 x 320, finest grid: inexact steps there took 16 Newton steps instead of 10;
@@ -255,7 +263,7 @@ class PrimalDual:
             return False
         w = interpolate_faces(coarse.w, source, target)
         tau_y = law.yield_stress(self.disc.face_pressure)
-        self.w = w * np.minimum(1.0, tau_y / np.maximum(np.linalg.norm(w, axis=0), 1e-300))
+        self.w = _onto_yield_disc(w, tau_y)
         return True
 
     def residual_and_jacobian(self, u, law):
@@ -292,5 +300,9 @@ class PrimalDual:
         g, unit, tau_y, r, dr = self._state  # g: the strain-rate vector gp = s grad q
         dg = self.disc.metric.stretch_face * (self.disc.G @ du).reshape(g.shape)
         target = tau_y * r * (g + dg) + dr / r * self.w * np.einsum("kf,kf->f", unit, dg)
-        w = self.w + alpha * (target - self.w)
-        self.w = w * np.minimum(1.0, tau_y / np.maximum(np.linalg.norm(w, axis=0), 1e-300))
+        self.w = _onto_yield_disc(self.w + alpha * (target - self.w), tau_y)
+
+
+def _onto_yield_disc(w, tau_y):
+    """The face vectors ``w`` projected onto ``|w| <= tau_y`` (the admissible stresses)."""
+    return w * np.minimum(1.0, tau_y / np.maximum(np.linalg.norm(w, axis=0), 1e-300))
