@@ -148,15 +148,19 @@ class LocalExecutor:
 
     def _renew(self, workers: dict) -> dict[int, str]:
         """Replace a broken pool; return the cases whose own worker died, each with how it died (the
-        other workers of a broken pool are terminated by it, with SIGTERM)."""
-        running = {}
-        for marker in Path(self._markers).iterdir():
-            running[int(marker.name)] = int(marker.read_text() or 0)
-            marker.unlink()
+        other workers of a broken pool are terminated by it, with SIGTERM). The markers are read once
+        every worker has ended: a surviving worker can still take a queued case between the break and
+        its termination, and a marker it left after an earlier reading was charged to its case at the
+        next break as a second death (a case killed once reported lost, seen once in CI)."""
+        workers = {**workers, **dict(getattr(self._pool, "_processes", None) or {})}
         self._pool.shutdown(wait=True, cancel_futures=True)
         for process in workers.values():
             process.join(5)
         codes = {pid: process.exitcode for pid, process in workers.items()}
+        running = {}
+        for marker in Path(self._markers).iterdir():
+            running[int(marker.name)] = int(marker.read_text() or 0)
+            marker.unlink()
         self._pool = self._new_pool()
         killed = {i: codes.get(pid) for i, pid in running.items() if codes.get(pid) != -signal.SIGTERM}
         if not killed:  # the culprit cannot be told apart: each running case counts
