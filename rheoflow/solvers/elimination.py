@@ -135,7 +135,7 @@ class LocalElimination:
 
         from .newton import PrimalDual
 
-        S = self.select(newton.R)
+        S = self.select(newton.R) if self.linearization.w is not None else None
         if S is None:
             return x
         in_S = np.zeros(len(x), bool)
@@ -150,7 +150,7 @@ class LocalElimination:
         patch = Patch(self.disc, faces, rows, cols)
         row_S, col_S = np.searchsorted(rows, S), np.searchsorted(cols, S)
         local = PrimalDual(patch)
-        local.w = self.linearization.w[:, faces].copy() if self.linearization.w is not None else None
+        local.w = self.linearization.w[:, faces].copy()
         probe = PrimalDual(patch)  # the residual of trial points (its state is thrown away)
         r_all = float(np.linalg.norm(newton.R))
         outside = max(r_all**2 - float(np.sum(newton.R[rows] ** 2)), 0.0)
@@ -181,7 +181,7 @@ class LocalElimination:
         self.iterations += taken
         x = x.copy()
         x[cols] = u
-        if local.w is not None:
+        if local.w is not None:  # None: a cut local step restarted it (PrimalDual.accept); the grid's stays
             self.linearization.w[:, faces] = local.w
         newton.R, newton.J = newton._linearize(x, law)
         return x
