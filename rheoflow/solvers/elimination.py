@@ -183,5 +183,5 @@ class LocalElimination:
         x[cols] = u
         if local.w is not None:  # None: a cut local step restarted it (PrimalDual.accept); the grid's stays
             self.linearization.w[:, faces] = local.w
-        newton.R, newton.J = newton._linearize(x, law)
+        newton.relinearize(x, law)
         return x

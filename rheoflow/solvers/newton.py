@@ -157,11 +157,16 @@ class Newton:
             alpha *= 0.5
         return self._accept(trial, dx, alpha, law, solves)
 
+    def relinearize(self, x, law) -> None:
+        """The residual and Jacobian at ``x`` (after an accepted step, or the local steps of
+        :mod:`rheoflow.solvers.elimination`)."""
+        self.R, self.J = self._linearize(x, law)
+
     def _accept(self, trial, dx, alpha, law, solves):
         self.alpha = alpha
         if self.linearization:
             self.linearization.accept(dx, alpha)
-        self.R, self.J = self._linearize(trial, law)
+        self.relinearize(trial, law)
         r = float(np.linalg.norm(self.R))
         self.recent.append(r)
         return trial, r, solves
