@@ -249,10 +249,11 @@ class PrimalDual:
 
     def warm(self, u, law) -> None:
         """Start the dual variable from its consistent value for ``law`` at ``u`` (the law ``u``
-        solves, e.g. at a larger eps), not for the law about to be solved."""
+        solves, e.g. at a larger eps), not for the law about to be solved: ``tau_y r(|gp|) gp`` of the
+        strain-rate vector ``gp = s grad u``, as :meth:`residual_and_jacobian` starts it."""
         d = self.disc
-        g = d.face_gradient(u)
-        self.w = law.yield_stress(d.face_pressure) * law.regularization.factor(np.linalg.norm(g, axis=0)) * g
+        gp = d.metric.stretch_face * d.face_gradient(u)
+        self.w = law.yield_stress(d.face_pressure) * law.regularization.factor(np.linalg.norm(gp, axis=0)) * gp
 
     def carry(self, coarse: "PrimalDual", source, target, law) -> bool:
         """Start from the dual variable of ``coarse`` (converged for ``law`` on ``source``'s coarser grid),
