@@ -33,6 +33,8 @@ from types import SimpleNamespace
 import numpy as np
 import scipy.sparse as sp
 
+from .operators import Discretization
+
 FROM = 40_000  # cells: below, a global step (banded LU) costs as little as the local ones
 SHARE = 0.99  # of |R|^2 the selected cells carry
 LAYERS = 2  # rings of the 9-point stencil around them
@@ -44,9 +46,14 @@ GOAL = 0.1  # local steps stop once the residual is below this fraction of its v
 class Patch:
     """The operators of a :class:`~rheoflow.solvers.operators.Discretization` restricted to the faces
     ``faces``, the rows ``rows`` and the unknowns ``cols`` (index arrays into the grid's faces and
-    cells): what :class:`~rheoflow.solvers.newton.PrimalDual` reads of a discretisation."""
+    cells): what :class:`~rheoflow.solvers.newton.PrimalDual` and the residual read of a
+    discretisation, whose own methods compute on them."""
 
     has_robin = False
+    face_gradient = Discretization.face_gradient
+    flux_jacobian = Discretization.flux_jacobian
+    residual = Discretization.residual
+    _viscosity = Discretization._viscosity
 
     def __init__(self, disc, faces, rows, cols):
         nf, dim = disc.n_faces, disc.dim
@@ -60,18 +67,6 @@ class Patch:
         self.force = disc.force[rows]
         self.metric = SimpleNamespace(stretch_face=disc.metric.stretch_face[faces])
         self.dim, self.n_faces, self.n_cells = dim, len(faces), len(cols)
-        self._flux_jacobian = None
-
-    def face_gradient(self, q):
-        return (self.G @ q).reshape(self.dim, self.n_faces) + self.g_wall
-
-    @property
-    def flux_jacobian(self):
-        from .operators import FluxJacobian
-
-        if self._flux_jacobian is None:
-            self._flux_jacobian = FluxJacobian(self)
-        return self._flux_jacobian
 
 
 class LocalElimination:
@@ -151,7 +146,6 @@ class LocalElimination:
         row_S, col_S = np.searchsorted(rows, S), np.searchsorted(cols, S)
         local = PrimalDual(patch)
         local.w = self.linearization.w[:, faces].copy()
-        probe = PrimalDual(patch)  # the residual of trial points (its state is thrown away)
         r_all = float(np.linalg.norm(newton.R))
         outside = max(r_all**2 - float(np.sum(newton.R[rows] ** 2)), 0.0)
         start, r, u, taken = r_all, r_all, x[cols].copy(), 0
@@ -166,7 +160,7 @@ class LocalElimination:
             alpha = 1.0
             while alpha >= 1e-3:
                 trial = u + alpha * du
-                r_trial = float(np.sqrt(outside + np.sum(probe.residual_and_jacobian(trial, law)[0] ** 2)))
+                r_trial = float(np.sqrt(outside + np.sum(patch.residual(trial, law) ** 2)))
                 if r_trial < r:
                     break
                 alpha *= 0.5
