@@ -274,12 +274,11 @@ class FipySteady(Solver):
         settings["sequencing"] = ", ".join(
             f"{'x'.join(map(str, g['shape']))}: {g['iterations']} iterations" + (f" (+{g['local']} local)" if g["local"] else "")
             for g in grids) if grids else "off"
-        if p.strategy == "newton":
+        if p.strategy == "newton":  # after the solve: an automatic choice names what it used
             local = sum(g["local"] for g in grids) if grids else \
                 (iteration.elimination.iterations if iteration.elimination else 0)
             settings["nonlinear_elimination"] = (f"{local} local Newton steps on the residual's support "
                                                  f"(rheoflow.solvers.elimination)" if local else "off")
-        if p.strategy == "newton":  # after the solve: an automatic choice names what it used
             settings["linear_solver"] = linear.describe()
             if not system.coupled:
                 self._kept = (system, linear)  # for a re-solve on this grid (_reused)
@@ -347,8 +346,8 @@ def tangent_predictor(system, linear, x, previous, law):
     factorisation beside the Cholesky factor (heap 576 x 640: the estimate's peak 649 -> 728 MiB)."""
     e0, e1 = previous.regularization.eps, law.regularization.eps
     h = 1e-4 * e0
-    _, J = system.residual_and_jacobian(x, previous)
-    dR = (system.residual(x, previous.with_eps(e0 + h)) - system.residual(x, previous)) / h
+    R, J = system.residual_and_jacobian(x, previous)
+    dR = (system.residual(x, previous.with_eps(e0 + h)) - R) / h
     inexact = hasattr(linear, "takes_forcing") and linear.takes_forcing(J)
     if inexact:
         linear.forcing = PREDICTOR_FORCING
