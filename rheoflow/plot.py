@@ -25,16 +25,22 @@ def is_transient(result) -> bool:
     return bool(getattr(result, "time", None))
 
 
-def scene_figure(result):
-    """The scene's own figure for ``result`` (:meth:`rheoflow.geometry.base.Geometry.figure`: the heap's
-    cross-section), or None where its geometry has none, is not installed here, or the result is not one."""
+def scene_of(result):
+    """The geometry class (the scene) of ``result``, or None where its config names none or it is not
+    installed here (a plugin's scene: the generic figures)."""
     from .registry import REGISTRIES
 
     kind = (result.config.get("geometry") or {}).get("kind") if isinstance(result.config, dict) else None
     try:
-        geometry = REGISTRIES["geometry"].get(kind) if kind else None
-    except Exception:  # a plugin's scene not installed here: the generic figures
+        return REGISTRIES["geometry"].get(kind) if kind else None
+    except Exception:
         return None
+
+
+def scene_figure(result):
+    """The scene's own figure for ``result`` (:meth:`rheoflow.geometry.base.Geometry.figure`: the heap's
+    cross-section), or None where its geometry has none, is not installed here, or the result is not one."""
+    geometry = scene_of(result)
     return geometry.figure(result) if geometry is not None else None
 
 

@@ -251,3 +251,24 @@ def test_a_diagnostics_plot_draws_its_reference_dashed(tmp_path):
     assert len(dashed) == 1 and list(dashed[0].get_ydata()) == pytest.approx([0.01, 0.04, 0.09])
     assert len(ax.get_lines()) == 3  # the reference and one series per law
     plt.close(fig)
+
+
+def test_a_profile_the_scene_says_is_across_walls_reaches_them(monkeypatch):
+    """The heap declares V_surf(y) a wall profile (Geometry.wall_profiles): a study's profile plot adds
+    the no-slip sidewalls at its ends; the same profile of a scene that declares nothing is left as is."""
+    import numpy as np
+
+    import rheoflow
+    from rheoflow.geometry.heap import Heap
+    from rheoflow.study.plots import _profile
+    from rheoflow.study.schema import Plot
+
+    heap = rheoflow.run({"geometry": {"kind": "heap", "theta_deg": 24.0}, "solver": {"cells": [16, 20]}})
+    y, v, axis, _ = _profile(heap, Plot(profile="surface_velocity_profile"))
+    assert axis == "y" and y[0] == 0 and v[0] == 0 and v[-1] == 0  # both sidewalls (the mirrored half too)
+    assert y[-1] == pytest.approx(heap.config["geometry"]["width"])
+    assert np.allclose(v[1:-1], heap.profiles["surface_velocity_profile"])
+    assert Heap.wall_profiles == {"surface_velocity_profile": "y"}
+    monkeypatch.setattr(Heap, "wall_profiles", {})  # a scene that declares none
+    _, bare, _, _ = _profile(heap, Plot(profile="surface_velocity_profile"))
+    assert len(bare) == len(heap.profiles["surface_velocity_profile"])

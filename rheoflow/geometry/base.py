@@ -35,6 +35,10 @@ class Geometry(ABC):
     headline: ClassVar[Mapping[str, str]] = {}
     """The scalar diagnostics the run's summary and ``repr`` show, in order: key -> label (the scene
     names its own answers; the result only prints them, root attribute ``headline``)."""
+    wall_profiles: ClassVar[Mapping[str, str]] = {}
+    """Profiles (``/diagnostics`` datasets) across a wall-bounded axis: key -> the profile of that axis's
+    coordinates (also the axis's name). A plot of one adds each wall's own value at its end
+    (:func:`rheoflow.plot.wall_profile`)."""
     undefined_observables: ClassVar[frozenset[str]] = frozenset()
     """Observables that are NaN where the quantity does not exist (a fitted shear band where the surface
     shows none): recorded in the root attribute ``nan_means_undefined``, so that NaN there is an answer,

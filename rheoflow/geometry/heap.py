@@ -80,6 +80,7 @@ class Heap(Geometry):
     an automatic depth) run here too, as a base-limited channel."""
 
     observable_units = OBSERVABLE_UNITS
+    wall_profiles = {"surface_velocity_profile": "y"}  # V_surf(y) between the rough sidewalls
     headline = {"surface_velocity_max": "max surface velocity", "flow_rate": "flow rate", "Q_star": "Q*",
                 "theta_found_deg": "slope found", "flowing_thickness_max": "max flowing thickness"}
     initial_depth_over_width = 1.0  # the automatic depth starts one width deep

@@ -22,7 +22,7 @@ import numpy as np
 from ..errors import ConfigError
 from .summary import flatten
 from ..figures import pyplot, save, series, styled
-from ..plot import wall_profile
+from ..plot import scene_of, wall_profile
 from ..quantities import label, legend_entry, quantity, scale
 
 
@@ -179,8 +179,10 @@ def _profile(result, plot):
     names = list(result.mesh)
     if data.ndim == 2:  # [i_y, i_z]: the top row, across the channel, with the walls' values
         return (*wall_profile(result, names[0], result.mesh[names[0]], data[:, -1]), names[0], "at the free surface")
-    if plot.profile == "surface_velocity_profile" and "y" in result.profiles:
-        return (*wall_profile(result, "y", result.profiles["y"], data), "y", "")
+    geometry = scene_of(result)
+    across = geometry.wall_profiles.get(plot.profile) if geometry is not None else None  # the scene says
+    if across in result.profiles:
+        return (*wall_profile(result, across, result.profiles[across], data), across, "")
     axis = plot.axis or next((a for a in reversed(names) if len(result.mesh[a]) == len(data)), names[-1])
     return result.mesh[axis], data, axis, ""
 
