@@ -527,7 +527,7 @@ def solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear=None, 
     Returns ``(u, lam, d, record)``; the record as
     :func:`~rheoflow.solvers.continuation.continuation`'s (iterations and residuals of the answer kept;
     ``linear_solves`` counts all the work), with ``method``, ``path_eps``, ``path_error``,
-    ``multiplier_updates``, ``multiplier_iterations`` and the last relative ``defect`` (None without
+    ``penalty_scale``, ``multiplier_updates``, ``multiplier_iterations`` and the last relative ``defect`` (None without
     updates)."""
     # a viscous part may be unbounded at rest (a power law of index n < 1): it is evaluated on rigid faces
     # too and discarded there (np.where), so its infinities are expected, not reported
@@ -565,6 +565,7 @@ def _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line
     u, stress, strain, rec = path_following(system, law, x0, rtol, level_rtol, max_iterations, linear,
                                             line_search, progress)
     rec.method, rec.multiplier_updates, rec.defect, rec.multiplier_iterations = "path following", 0, None, 0
+    rec.penalty_scale = PENALTY_SCALE  # the FV multipliers' penalty, in sqrt(g/d)
     if not rec.converged:
         return u, stress, strain, rec
     prox = ProximalSystem(FaceFluxes(system.momentum), law)

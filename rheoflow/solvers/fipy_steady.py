@@ -295,7 +295,7 @@ class FipySteady(Solver):
     def _solve_exact(self, problem, system, initial, start):
         """``regularization.kind: none``: path following and multiplier updates (:mod:`rheoflow.solvers.exact`)."""
         from ..progress import ProgressBar
-        from .exact import PENALTY_SCALE, check_exact, exact_cell_fields, solve_exact
+        from .exact import check_exact, exact_cell_fields, solve_exact
         from .results import field_units, from_fipy_order, to_fipy_order
 
         p = self.params
@@ -318,7 +318,7 @@ class FipySteady(Solver):
                                           "|A r (g - d)|_2 / |R(u=0)|_2",
                  "exact_method": rec.method, "linear_solver": linear.describe(), "linear_solves": rec.linear_solves,
                  "path_eps_per_s": getattr(rec, "path_eps", 0.0), "path_regularization_error": getattr(rec, "path_error", 0.0),
-                 "penalty_scale": getattr(rec, "penalty_scale", PENALTY_SCALE), "multiplier_updates": rec.multiplier_updates,
+                 "penalty_scale": rec.penalty_scale, "multiplier_updates": rec.multiplier_updates,
                  "multiplier_newton_iterations": rec.multiplier_iterations,
                  "compatibility_defect": rec.defect if rec.defect is not None else float("nan"),
                  "residual_floor": rec.floor,
