@@ -188,11 +188,6 @@ class Heap(Geometry):
         return heap_diagnostics(self, problem, result)
 
 
-def graded_faces(depth: float, cells: int, grading: float) -> np.ndarray:
-    """Faces from 0 to ``depth`` whose heights shrink geometrically upward, bottom/top = ``grading``."""
-    return Axis.graded("z", depth, cells, grading, fine_at="end").faces
-
-
 def graded_across(width: float, n_y: int, grading: float, half: bool) -> Axis:
     """The y axis over the full width (``n_y`` cells) or its wall half (``n_y/2``), cells fine at the
     sidewalls and ``grading`` times wider at the centre plane; symmetric about ``y = W/2``."""
