@@ -189,6 +189,7 @@ def _plot(plt, path, scene, rows):
     every = len(lines) <= 3
     failed_any = below_any = False
     for ax, metric in zip(axes[0], metrics):
+        placed = []  # (label, log10 t, log10 e) of the grid labels drawn on this axis
         for k, line in enumerate(lines):
             style = series(k)
             mine = [r for r in rows if r["line"] == line and _finite(r.get("wall_time_s"))]
@@ -206,8 +207,14 @@ def _plot(plt, path, scene, rows):
                 ax.plot(t[~ok], e[~ok], linestyle="none", marker="x", color=style["color"], ms=8, mew=2)
                 failed_any |= bool((~ok).any())
                 for i, r in enumerate(pts):
-                    if every or i in (0, len(pts) - 1):
-                        ax.annotate(str(r["cells"]), (t[i], e[i]), textcoords="offset points", xytext=(3, 3),
+                    spot = (str(r["cells"]), math.log10(t[i]), math.log10(e[i]))
+                    # the same grid at (nearly) the same point as a label already drawn: lines that
+                    # coincide there (regularisations of equal cost) would print it over itself
+                    twin = any(q[0] == spot[0] and abs(q[1] - spot[1]) < 0.05 and abs(q[2] - spot[2]) < 0.1
+                               for q in placed)
+                    if (every or i in (0, len(pts) - 1)) and not twin:
+                        placed.append(spot)
+                        ax.annotate(spot[0], (t[i], e[i]), textcoords="offset points", xytext=(3, 3),
                                     fontsize=6, color=style["color"])
             for r in lost:
                 ax.plot([r["wall_time_s"]], [1.0], marker="x", color=style["color"], ms=8, mew=2,
