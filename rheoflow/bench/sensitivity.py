@@ -27,9 +27,10 @@ STATIC_KEYS = {"theta_deg", "tan_theta", "depth", "width", "notes"}  # inputs ec
 
 def _is_result(key: str) -> bool:
     """Diagnostics that are answers: not echoed inputs, not exact values, not errors against them,
-    not the geometry's own estimates of the regularisation error."""
+    not the estimates of the regularisation error (the geometry's ``creep_*``, the a-posteriori
+    estimate's ``regularization_error*``: its value, extrapolation and cost)."""
     return (key not in STATIC_KEYS and not key.endswith(("_exact", "_error", "_over_d", "domain_depth"))
-            and not key.startswith("creep_"))  # creep_* estimate the regularisation itself
+            and not key.startswith(("creep_", "regularization_error")))  # they estimate the regularisation itself
 
 
 def run_sensitivity(scene: Scene, scales=SCALES, kinds=REG_KINDS) -> list[dict]:
