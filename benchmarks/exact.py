@@ -136,13 +136,17 @@ families to 576 x 640, 19.02 +- 0.01): the errors below are against it, so they 
 discretisation error (P1 on the dual mesh for the exact solve, FV for regularised Newton)."""
 
 
+EXACT_P1 = ["rheology.regularization.kind=none", "solver.continuation=null", "solver.discretization=p1_dual"]
+"""The exact solve on the dual-mesh P1 problem (the 2-D scenes; the shipped configs' continuation removed)."""
+
+
 def heap_rows(repeat, cells=(72, 80)):
     """The paper's heap: Q* and h_max/W of the exact solve and of regularised Newton at each eps, their
     error against the grid-converged Q* and their wall times."""
     path = Path(__file__).resolve().parents[1] / "configs" / "heap" / "jop2006_fig3.yaml"
     load = rheoflow.config.load_config
     grid = f"solver.cells=[{cells[0]}, {cells[1]}]"
-    t_ex, ex = best_run(load(path, ["rheology.regularization.kind=none", grid]), repeat)
+    t_ex, ex = best_run(load(path, [*EXACT_P1, grid]), repeat)
     rows = [{"method": "exact", "eps": 0.0, "time_s": t_ex, "linear_solves": ex.attrs["linear_solves"],
              "converged": ex.converged, "Q_star": ex.diagnostics["Q_star"], "h_over_W": ex.diagnostics["h_over_W"],
              "l2_error": abs(ex.diagnostics["Q_star"] / Q_REFERENCE - 1)}]
@@ -171,7 +175,7 @@ def heap_study(grids=((18, 20), (36, 40), (72, 80), (144, 160))):
     print(f"{'grid':>10} {'exact h/W':>10} {'exact Q*':>10} {'t exact':>8} {'reg h/W':>8} {'reg Q*':>9} {'t reg':>7}")
     for cells in grids:
         grid = f"solver.cells=[{cells[0]}, {cells[1]}]"
-        t_ex, ex = best_run(load(path, ["rheology.regularization.kind=none", grid, "solver.max_iterations=1000"]), 1)
+        t_ex, ex = best_run(load(path, [*EXACT_P1, grid, "solver.max_iterations=1000"]), 1)
         t_re, re = best_run(load(path, [grid]), 1)
         print(f"{cells[0]:>4} x {cells[1]:<3} {ex.diagnostics['h_over_W']:10.4f} {ex.diagnostics['Q_star']:10.4f} "
               f"{t_ex:8.2f} {re.diagnostics['h_over_W']:8.4f} {re.diagnostics['Q_star']:9.4f} {t_re:7.2f}  "
@@ -198,7 +202,7 @@ def cylindrical_rows(repeat, split_cells=(112, 48)):
                          "converged": r.converged, "l2_error": r.diagnostics["l2_error"],
                          "band_centre": float("nan"), "band_width": float("nan")})
     grid = f"solver.cells=[{split_cells[0]}, {split_cells[1]}]"
-    for method, extra in (("exact", ["rheology.regularization.kind=none"]), ("regularised (shipped)", [])):
+    for method, extra in (("exact", EXACT_P1), ("regularised (shipped)", [])):
         t, r = best_run(load(CONFIGS / "split_bottom" / "mu_i_fenistein.yaml", [grid, *extra]), repeat)
         rows.append({"scene": f"split bottom {split_cells[0]} x {split_cells[1]}", "method": method, "time_s": t,
                      "linear_solves": r.attrs["linear_solves"], "converged": r.converged, "l2_error": float("nan"),
@@ -213,7 +217,7 @@ def split_bottom_study(grids=((28, 12), (56, 24), (112, 48), (224, 96))):
     print(f"{'grid':>10} {'exact R_c':>10} {'W':>8} {'t':>6} {'reg R_c':>9} {'W':>8} {'t':>6}  [mm, s]")
     for cells in grids:
         grid = f"solver.cells=[{cells[0]}, {cells[1]}]"
-        t_ex, ex = best_run(load(path, ["rheology.regularization.kind=none", grid]), 1)
+        t_ex, ex = best_run(load(path, [*EXACT_P1, grid]), 1)
         t_re, re = best_run(load(path, [grid]), 1)
         print(f"{cells[0]:>4} x {cells[1]:<3} {1e3 * ex.diagnostics['band_centre']:10.3f} "
               f"{1e3 * ex.diagnostics['band_width']:8.3f} {t_ex:6.2f} {1e3 * re.diagnostics['band_centre']:9.3f} "
@@ -233,7 +237,7 @@ def split_bottom_figure(path, cells=(112, 48)):
     from rheoflow.config import load_config as load
     config = CONFIGS / "split_bottom" / "mu_i_fenistein.yaml"
     grid = f"solver.cells=[{cells[0]}, {cells[1]}]"
-    ex = rheoflow.run(load(config, ["rheology.regularization.kind=none", grid]))
+    ex = rheoflow.run(load(config, [*EXACT_P1, grid]))
     reg = rheoflow.run(load(config, [grid]))
     r, z = 1e3 * ex.mesh["r"], 1e3 * ex.mesh["z"]
     omega = ex.config["geometry"]["disc_angular_velocity"]

@@ -347,6 +347,7 @@ def validate(data: dict, source: str | None = None) -> RunConfig:
     if hasattr(scene, "check_cells"):  # a grid the scene does not take is refused here, not at run time
         scene.check_cells(config.cells())
     check_fits(config.cells())
+    solver.cls.check_config(config)
     return config
 
 

@@ -23,8 +23,7 @@ def _system(cells):
     return System(problem), law
 
 
-def test_the_patch_residual_is_the_grids_on_its_rows_after_any_change_on_the_selected_cells(monkeypatch):
-    monkeypatch.setattr(elimination, "FROM", 0)
+def test_the_patch_residual_is_the_grids_on_its_rows_after_any_change_on_the_selected_cells():
     system, law = _system([128, 96])
     d = system.momentum
     rng = np.random.default_rng(3)
@@ -55,27 +54,32 @@ def test_the_patch_residual_is_the_grids_on_its_rows_after_any_change_on_the_sel
     assert np.allclose(J_patch.toarray()[:, np.searchsorted(cols, S)], J_grid[rows][:, S].toarray())
 
 
-def test_a_residual_spread_over_the_grid_is_not_eliminated(monkeypatch):
-    monkeypatch.setattr(elimination, "FROM", 0)
+def test_a_residual_spread_over_the_grid_is_not_eliminated():
     system, _ = _system([32, 24])
     local = LocalElimination(system, PrimalDual(system.momentum))
     assert local.select(np.ones(system.n_cells)) is None  # 99 % of it needs nearly every cell
     assert local.select(np.zeros(system.n_cells)) is None
 
 
-def test_only_large_cartesian_primal_dual_systems_eliminate():
+def test_auto_eliminates_only_large_cartesian_primal_dual_systems_and_true_says_why_it_cannot():
     system, _ = _system([32, 24])
+    pd = PrimalDual(system.momentum)
     assert system.n_cells < elimination.FROM
-    assert not LocalElimination.applies(system, PrimalDual(system.momentum))  # too small to pay
-    assert not LocalElimination.applies(system, None)  # the primal Jacobian: no dual variable to move
+    assert not LocalElimination.applies(system, pd)  # auto: too small to pay
+    assert LocalElimination.applies(system, pd, True)  # asked for: it runs
+    assert not LocalElimination.applies(system, pd, False)
+    assert not LocalElimination.applies(system, None, True)  # the primal Jacobian: no dual variable to move
+    from rheoflow.errors import ConfigError
+    from rheoflow.solvers.newton import Newton
+
+    with pytest.raises(ConfigError, match=r"solver.elimination: true cannot run here: .*primal_dual"):
+        Newton(system, linearization=None).eliminate(True)
 
 
-def test_elimination_keeps_the_answer_and_saves_global_newton_steps(monkeypatch):
+def test_elimination_keeps_the_answer_and_saves_global_newton_steps():
     config = _heap([128, 128], sequencing=True, regularization_error=False, rtol=1e-10)
-    monkeypatch.setattr(elimination, "FROM", 10**9)
-    plain = rheoflow.run(config)
-    monkeypatch.setattr(elimination, "FROM", 4000)  # the two finest grids of the sequence
-    eliminated = rheoflow.run(config)
+    plain = rheoflow.run({**config, "solver": {**config["solver"], "elimination": False}})
+    eliminated = rheoflow.run({**config, "solver": {**config["solver"], "elimination": True}})
     assert plain.converged and eliminated.converged
     assert plain.attrs["nonlinear_elimination"] == "off"
     assert eliminated.attrs["nonlinear_elimination"].split()[0].isdigit()

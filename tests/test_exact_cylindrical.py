@@ -107,7 +107,8 @@ def split_bottom(cells, *sets, exact=True):
     from pathlib import Path
 
     config = Path(__file__).resolve().parents[1] / SPLIT
-    return rheoflow.run(config, [*(["rheology.regularization.kind=none"] if exact else []),
+    return rheoflow.run(config, [*(["rheology.regularization.kind=none", "solver.discretization=p1_dual"]
+                                   if exact else []),
                                  f"solver.cells={list(cells)}", *sets])
 
 

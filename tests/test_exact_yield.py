@@ -173,7 +173,8 @@ def heap_exact(cells, *sets):
     from pathlib import Path
 
     config = Path(__file__).resolve().parents[1] / HEAP
-    return rheoflow.run(config, ["rheology.regularization.kind=none", f"solver.cells={list(cells)}", *sets])
+    return rheoflow.run(config, ["rheology.regularization.kind=none", "solver.continuation=null",
+                                 "solver.discretization=p1_dual", f"solver.cells={list(cells)}", *sets])
 
 
 def test_heap_just_above_the_yield_angle_is_exactly_static():

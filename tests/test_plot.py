@@ -48,9 +48,12 @@ def test_default_output_beside_the_result_and_no_silent_overwrite(cli, plane_fil
 def test_the_heap_figure_names_how_its_yield_surface_was_read(heap_file):
     from rheoflow.geometry.heap_figure import thickness_criterion
 
-    exact = rheoflow.run({"geometry": {"kind": "heap", "theta_deg": 24.0},
-                          "rheology": {"regularization": {"kind": "none"}}, "solver": {"cells": [16, 20]}})
-    assert "exact" in thickness_criterion(exact)  # the strain-rate support, not a stress criterion
+    for discretization, read in (("p1_dual", r"$\dot\gamma > 0$"), ("fv", r"0.001\,\dot\gamma_{max}")):
+        exact = rheoflow.run({"geometry": {"kind": "heap", "theta_deg": 24.0},
+                              "rheology": {"regularization": {"kind": "none"}},
+                              "solver": {"cells": [16, 20], "discretization": discretization}})
+        said = thickness_criterion(exact)  # the strain-rate support or rate, not a stress criterion
+        assert "exact" in said and read in said, (discretization, said)
     assert thickness_criterion(rheoflow.load(heap_file)) == r"$|\tau| = \tau_y(P)$"
 
 

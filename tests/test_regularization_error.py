@@ -156,7 +156,7 @@ def test_heap_estimate_within_factor_3_of_the_exact_solve(theta, scale):
     exact = rheoflow.run(cfg, base + ["rheology.regularization.scale=1e-10", "solver.rtol=1e-10",
                                       "solver.continuation=[1e-1, 1e-3, 1e-5, 1e-7, 1e-9]"])
     assert exact.converged
-    free = rheoflow.run(cfg, base + ["rheology.regularization.kind=none"])
+    free = rheoflow.run(cfg, base + ["rheology.regularization.kind=none", "solver.continuation=null"])
     assert free.converged and "regularization_error" not in free.diagnostics and free.warnings == []
     true = abs(regularised.diagnostics["flow_rate"] / exact.diagnostics["flow_rate"] - 1)
     estimate = regularised.diagnostics["regularization_error"]
@@ -178,16 +178,18 @@ def test_bingham_film_estimate_within_factor_3_of_the_exact_solve_on_the_same_gr
 
 
 @pytest.mark.parametrize("scale", [1e-5, 1e-6])
-def test_the_tangent_estimate_of_large_grids_agrees_with_the_re_solve_and_the_truth(monkeypatch, scale):
-    """From TANGENT_FROM cells the estimate is one linear solve (the tangent in eps); here forced on a
-    small heap and checked against the re-solve estimate and against the vanishing-eps limit."""
+def test_the_tangent_estimate_of_large_grids_agrees_with_the_re_solve_and_the_truth(scale):
+    """From TANGENT_FROM cells the estimate is one linear solve (the tangent in eps); here asked for on a
+    small heap (solver.regularization_error_method: tangent) and checked against the re-solve estimate
+    and against the vanishing-eps limit."""
     from rheoflow.drivers import regularization_error as estimate
 
     cfg = "configs/heap/jop2006_fig3.yaml"
     base = ["solver.cells=[16, 20]", "geometry.depth=0.07526", f"rheology.regularization.scale={scale}"]
     resolved = rheoflow.run(cfg, base)
-    monkeypatch.setattr(estimate, "TANGENT_FROM", 0)
-    tangent = rheoflow.run(cfg, base)
+    tangent = rheoflow.run(cfg, base + ["solver.regularization_error_method=tangent"])
+    assert rheoflow.run(cfg, base + ["solver.regularization_error_method=resolve"]).diagnostics[
+        "regularization_error"] == resolved.diagnostics["regularization_error"]  # auto below TANGENT_FROM
     assert tangent.diagnostics["regularization_error_method"] == estimate.TANGENT_METHOD
     assert resolved.diagnostics["regularization_error_method"] == estimate.METHOD
     assert tangent.diagnostics["regularization_error_linear_solves"] == 1
@@ -199,10 +201,9 @@ def test_the_tangent_estimate_of_large_grids_agrees_with_the_re_solve_and_the_tr
     assert 1 / 3 < tangent.diagnostics["regularization_error"] / true < 3
 
 
-def test_a_tangent_estimate_above_the_warning_threshold_is_replaced_by_the_re_solves(monkeypatch):
+def test_a_tangent_estimate_above_the_warning_threshold_is_replaced_by_the_re_solves():
     from rheoflow.drivers import regularization_error as estimate
 
-    monkeypatch.setattr(estimate, "TANGENT_FROM", 0)
-    r = incline({"model": "mu_i"}, 20.91, 1e-4)  # mostly creep: the tangent is not trusted there
+    r = incline({"model": "mu_i"}, 20.91, 1e-4, regularization_error_method="tangent")  # mostly creep: the tangent is not trusted there
     assert r.diagnostics["regularization_error"] > estimate.WARN_ABOVE
     assert r.diagnostics["regularization_error_method"] == estimate.METHOD

@@ -38,7 +38,7 @@ ZERO = 1e-6
 """An extrapolated value below this fraction of the answer counts as zero (the solves' precision)."""
 METHOD = f"re-solve at eps/{K:g} from the converged state, linear extrapolation in eps"
 TANGENT_FROM = 100_000
-"""Cells from which the estimate first tries the tangent in eps: the answer at eps/K predicted to first
+"""Cells from which ``solver.regularization_error_method: auto`` first tries the tangent in eps: the answer at eps/K predicted to first
 order from the converged one by one linear solve (``Solver.predict``), extrapolated as a re-solve is. Its
 Newton steps would cost as much as the finest grid's own (heap 1000 x 1000: about 40 % of the run). The
 tangent is kept where its estimate is at most ``WARN_ABOVE`` (there the error is small and linear in eps:
@@ -141,8 +141,11 @@ def _relative(value, extrapolated) -> float:
 
 
 def _tangent(geometry, solver, problem, result, observables, name) -> dict | None:
-    """The tangent estimate (:data:`TANGENT_FROM`), or None where it does not apply or is not trusted."""
-    if (math.prod(problem.shape) < TANGENT_FROM or not hasattr(solver, "predict")
+    """The tangent estimate (``solver.regularization_error_method``: tangent, or auto from
+    :data:`TANGENT_FROM` cells), or None where it is not asked for, does not apply or is not trusted."""
+    method = getattr(solver.params, "regularization_error_method", "auto")
+    if (method == "resolve" or (method == "auto" and math.prod(problem.shape) < TANGENT_FROM)
+            or not hasattr(solver, "predict")
             or len(problem.fields) > 1):  # a coupled law's fluidity has no tangent here
         return None
     start = time.perf_counter()

@@ -77,10 +77,15 @@ def draw_cross_section(result, path):
 
 def thickness_criterion(result) -> str:
     """How the scene read its flowing thickness (the ``flowing_thickness_criterion`` diagnostic): the stress
-    criterion of a regularised answer, or the strain-rate support of an exact one (docs/heap.md)."""
+    criterion of a regularised answer, the strain-rate support of an exact one, or the rate threshold of
+    the FV exact solve's path-following limit (docs/heap.md)."""
+    from .heap_diagnostics import FLOW_FRACTION, RATE_CRITERION, SUPPORT_CRITERION
+
     said = str(result.diagnostics.get("flowing_thickness_criterion", ""))
-    if said.startswith("strain-rate support"):
+    if said == SUPPORT_CRITERION:
         return r"$\dot\gamma > 0$ (exact solve)"
+    if said == RATE_CRITERION:
+        return rf"$\dot\gamma > {FLOW_FRACTION:g}\,\dot\gamma_{{max}}$ (exact solve, FV limit)"
     return r"$|\tau| = \tau_y(P)$"
 
 

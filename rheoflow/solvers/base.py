@@ -55,6 +55,13 @@ class Solver(ABC):
     def __init__(self, params: BaseModel):
         self.params = params
 
+    @classmethod
+    def check_config(cls, config) -> None:
+        """Refuse, when the config is validated, what this solver cannot do with the rest of ``config``
+        (a :class:`~rheoflow.config.RunConfig`): a :class:`~rheoflow.errors.ConfigError` in one line
+        naming the keys (exit 2). Called by ``validate``, so ``rheoflow validate``, ``study --dry-run``
+        and ``run`` agree. Default: nothing to refuse."""
+
     @abstractmethod
     def solve(self, problem: Problem, initial: np.ndarray | None = None) -> Result:
         """Solve ``problem``; ``initial`` is a starting velocity [m/s] of shape ``problem.shape``."""

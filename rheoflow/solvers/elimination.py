@@ -74,13 +74,25 @@ class LocalElimination:
     a single-field Cartesian system with the primal-dual linearisation."""
 
     @staticmethod
-    def applies(system, linearization) -> bool:
+    def unsupported(system, linearization) -> str | None:
+        """Why local steps cannot run on ``system`` with ``linearization`` (None if they can)."""
         from .newton import PrimalDual
 
-        disc = getattr(system, "momentum", None)
-        return (isinstance(linearization, PrimalDual) and not getattr(system, "coupled", False)
-                and disc is not None and disc.n_cells >= FROM and not disc.has_robin
-                and system.problem.coordinates.name == "cartesian")
+        if not isinstance(linearization, PrimalDual):
+            return "it moves the primal-dual Newton's dual variable (solver.linearization: primal_dual)"
+        if system.coupled:
+            return "it takes single-field systems (this law adds fields of its own)"
+        if system.momentum.has_robin or system.problem.coordinates.name != "cartesian":
+            return "it takes Cartesian grids without Robin sides"
+        return None
+
+    @staticmethod
+    def applies(system, linearization, setting="auto") -> bool:
+        """``solver.elimination``: true where it can run, auto where it can and pays (at least
+        :data:`FROM` cells), false never."""
+        if setting is False or LocalElimination.unsupported(system, linearization):
+            return False
+        return setting is True or system.momentum.n_cells >= FROM
 
     def __init__(self, system, linearization):
         d = system.momentum

@@ -1,7 +1,8 @@
 """The regularisation-free ("exact") solve of a yield-stress law: the method of multipliers with
 semismooth Newton (docs/numerics.md, "Exact yield stress"; docs/physics.md section 4).
 
-``rheology.regularization.kind: none`` on a :class:`~rheoflow.rheology.base.YieldStressLaw` selects it.
+``rheology.regularization.kind: none`` on a :class:`~rheoflow.rheology.base.YieldStressLaw` selects it, on the
+discretisation ``solver.discretization`` names.
 The discrete problem is the one every solve discretises (:mod:`rheoflow.solvers.operators`), with the
 face flux of the exact law: per face a strain-rate vector ``d`` and a stress vector ``lam`` with
 
@@ -32,15 +33,17 @@ solution), both relative to ``|R(u=0)|`` (the driving forces), are below ``rtol`
 stress is unique and one or a few updates suffice.
 
 In 2-D the FV face gradient is not the gradient of a discrete energy and its limit has no compact rigid
-zone (docs/numerics.md); there (:func:`dual_mesh_of`) the problem is discretised instead by P1 elements
-on the dual triangulation (:mod:`rheoflow.solvers.dual_mesh`), a convex minimisation, and solved by the
-same steps from rest without path following: the penalty's scale runs down :data:`DUAL_SCALES`
-(1e-2 ... 1e-9 sqrt(g/d)), one update each (each level a Huber regularisation about the last
-multiplier), then updates at the last until the defect is below ``rtol`` or the velocity has settled to
-``rtol`` with the yielded set fixed (the defect left is then the non-unique stress of rigid zones); the
-u-steps by :class:`EnergyNewton`, whose line search is on the convex energy. Where that fails the FV path following
-below is the answer (``method = "path following"``): regularised Newton to the vanishing-regularisation
-limit, whose rigid faces are those whose strain rate scales with eps.
+zone (docs/numerics.md). ``solver.discretization: p1_dual`` (:func:`dual_mesh_of`) discretises the
+problem instead by P1 elements on the dual triangulation (:mod:`rheoflow.solvers.dual_mesh`), a convex
+minimisation, and solves it by the same steps from rest without path following: the penalty's scale runs
+down :data:`DUAL_SCALES` (1e-2 ... 1e-9 sqrt(g/d)), one update each (each level a Huber regularisation
+about the last multiplier), then updates at the last until the defect is below ``rtol`` or the velocity
+has settled with the yielded set fixed (to ``rtol``, or where it stalls beneath :data:`SETTLE_FLOOR`, the
+last penalty's round-off; the defect left is then the non-unique stress of rigid zones); the u-steps by
+:class:`EnergyNewton`, whose line search is on the convex energy. Where that fails the run is unconverged:
+no other discretisation's answer stands in for it. ``fv`` (the default) answers by the FV path following
+below, polished by multiplier updates where they converge: regularised Newton to the
+vanishing-regularisation limit, whose rigid faces are those whose strain rate scales with eps.
 
 Cylindrical scenes (docs/physics.md 4b): both operators carry the strain rate ``gd = r grad omega`` of the
 unknown ``omega = u/r`` (:func:`strain_stretch`), so ``lam`` is the physical stress and the same proximal
@@ -417,12 +420,19 @@ class EnergyNewton:
 
 
 def _support(strain, rtol, rate):
-    """The triangles or faces that yield: strain rate above ``rtol`` times the larger of the largest one
-    and the material's rate ``rate`` = sqrt(g/d). The solve fixes ``d`` to that tolerance: below it ``d``
-    is zero to the tolerance (a rigid triangle whose stress lies within ~rtol of tau_y; on the heap they
-    sit at 1e-16 ... 1e-11 1/s, the flowing triangles above 1e-5 1/s, a static heap's all below 1e-14)."""
+    """The triangles or faces that yield: strain rate above ``max(rtol, SUPPORT_FLOOR)`` times the larger
+    of the largest one and the material's rate ``rate`` = sqrt(g/d). The solve fixes ``d`` to that
+    tolerance: below it ``d`` is zero to the tolerance (a rigid triangle whose stress lies within ~rtol of
+    tau_y; on the heap they sit at 1e-16 ... 1e-11 1/s, the flowing triangles above 1e-5 1/s, a static
+    heap's all below 1e-14). Below :data:`SUPPORT_FLOOR` the last penalty's round-off decides, not the
+    solve: there the yielded set flickered from update to update and never settled (heap 72 x 80, rtol
+    1e-12: 18 updates, unconverged)."""
     mag = np.linalg.norm(strain, axis=0)
-    return mag > rtol * max(mag.max(initial=0.0), rate)
+    return mag > max(rtol, SUPPORT_FLOOR) * max(mag.max(initial=0.0), rate)
+
+
+SUPPORT_FLOOR = 1e-9
+"""The smallest relative strain rate :func:`_support` tells from rigid (the penalty's round-off in ``d``)."""
 
 
 def _rigid_zones(op, x, strain, rtol, law):
@@ -430,6 +440,24 @@ def _rigid_zones(op, x, strain, rtol, law):
     (:func:`_support`), and each rigid zone at its one velocity (``op.rigid_velocity``)."""
     strain = np.where(_support(strain, rtol, law.material.shear_rate_scale), strain, 0.0)
     return op.rigid_velocity(x, strain), strain
+
+
+SETTLE_FLOOR = 1e-7
+"""The largest relative change of ``u`` between multiplier updates that may be the last penalty's
+round-off rather than convergence. The penalty ``r |g|`` beside ``tau_y`` leaves noise of 2e-9 to 6e-9 in
+``u`` on the heap 72 x 80 at 1e-9 sqrt(g/d) (docs/numerics.md, "Exact yield stress"): a tolerance below
+it cannot be met by the velocity, only by its stalling."""
+
+
+def _settled(change, before, rtol):
+    """How the velocity at a fixed yielded set has settled between multiplier updates: ``"rtol"`` where
+    its relative ``change`` is within ``rtol``; ``"floor"`` where it stopped falling (above half the
+    ``before`` change) beneath :data:`SETTLE_FLOOR`, the round-off of the last penalty; else ``""``."""
+    if change <= rtol:
+        return "rtol"
+    if change <= SETTLE_FLOOR and change > 0.5 * before:
+        return "floor"
+    return ""
 
 
 def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_search, progress, rec,
@@ -460,17 +488,25 @@ def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_s
     out.defect = defect / ref
     history = []  # Anderson mixing of the multiplier updates (Walker & Ni 2011), at the last penalty
     current = level.lam
-    previous, settled, out.settled = math.inf, None, False
+    previous, settled, out.settled, change = math.inf, None, False, math.inf
     while out.converged and (out.defect > rtol or not out.multiplier_updates):  # one update at least:
         # the d-compatible restart makes rigid zones exactly rigid
         final = out.multiplier_updates >= len(scales) - 1  # at the last penalty
         support = _support(strain, rtol, rate)
-        if final and settled is not None and np.array_equal(support, settled[1]) and \
-                np.linalg.norm(x - settled[0]) <= rtol * np.linalg.norm(x):
-            out.settled = True  # velocity and yielded set fixed: the defect left is the rigid stress's
-            out.message = (f"velocity settled to rtol {rtol:g} and yielded set fixed over the last update "
-                           f"(compatibility defect {out.defect:.2e}: the stress of rigid zones, not unique)")
-            break
+        if final and settled is not None and np.array_equal(support, settled[1]):
+            change, before = float(np.linalg.norm(x - settled[0]) / max(np.linalg.norm(x), _TINY)), change
+            verdict = _settled(change, before, rtol)
+            if verdict:
+                out.settled = True  # velocity and yielded set fixed: the defect left is the rigid stress's
+                out.floor_limited = verdict == "floor"
+                out.message = (f"velocity settled to {change:.1e} relative "
+                               + (f"(rtol {rtol:g}) " if verdict == "rtol" else
+                                  f"(the last penalty's round-off floor, above rtol {rtol:g}) ")
+                               + f"and yielded set fixed over the last update (compatibility defect "
+                                 f"{out.defect:.2e}: the stress of rigid zones, not unique)")
+                break
+        elif final:
+            change = math.inf  # the yielded set moved: the velocity's change is no floor
         settled = (x.copy(), support) if final else None
         if final and out.defect <= DEFECT_FLOOR and out.defect > 0.5 * previous:
             out.floor_limited = True
@@ -518,11 +554,15 @@ def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_s
 
 
 def solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear=None, line_search=True,
-                progress=None):
-    """Path following to the vanishing-regularisation limit, then multiplier updates that make it the exact
-    discrete solution where they converge (``method = "multipliers"``); where they stall (the 2-D heap),
-    the path-following limit is the answer (``method = "path following"``), its rigid faces found by
-    their strain rate scaling with eps.
+                progress=None, discretization="fv"):
+    """The exact discrete solution on ``discretization`` (``solver.discretization``), never another's:
+
+    - ``fv``: path following to the vanishing-regularisation limit, then multiplier updates that make it
+      the exact discrete solution where they converge (``method = "multipliers"``); where they stall (the
+      2-D heap), the path-following limit of the same FV problem is the answer (``method = "path
+      following"``), its rigid faces found by their strain rate scaling with eps;
+    - ``p1_dual``: multiplier updates on the dual triangulation from rest (:data:`DUAL_SCALES`); where
+      they fail the record is unconverged, its message naming the P1 failure.
 
     Returns ``(u, lam, d, record)``; the record as
     :func:`~rheoflow.solvers.continuation.continuation`'s (iterations and residuals of the answer kept;
@@ -532,36 +572,42 @@ def solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear=None, 
     # a viscous part may be unbounded at rest (a power law of index n < 1): it is evaluated on rigid faces
     # too and discarded there (np.where), so its infinities are expected, not reported
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        return _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line_search, progress)
+        return _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line_search, progress,
+                            discretization)
 
 
 def dual_mesh_of(disc):
     """The :class:`~rheoflow.solvers.dual_mesh.DualMesh` of ``disc``'s problem (built once, kept on
-    ``disc``), or None where it does not apply (1-D, stress or Robin sides)."""
+    ``disc``); a :class:`~rheoflow.errors.ConfigError` where it does not apply (1-D, stress or Robin
+    sides), naming why."""
     from .dual_mesh import DualMesh, unsupported
 
     if "_dual_mesh" not in disc.__dict__:
-        disc.__dict__["_dual_mesh"] = None if unsupported(disc.problem) else DualMesh(disc.problem)
+        why = unsupported(disc.problem)
+        if why:
+            raise ConfigError(f"solver.discretization: p1_dual cannot take this scene: {why}; use fv")
+        disc.__dict__["_dual_mesh"] = DualMesh(disc.problem)
     return disc.__dict__["_dual_mesh"]
 
 
-def _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line_search, progress):
+def _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line_search, progress,
+                 discretization):
     from .continuation import Record
 
-    op, fallback = dual_mesh_of(system.momentum), ""
-    if op is not None:  # 2-D: the convex discrete problem on the dual triangulation, from its own start
+    if discretization == "p1_dual":  # the convex discrete problem on the dual triangulation, from its own start
+        op = dual_mesh_of(system.momentum)
         prox = ProximalSystem(op, law)
         x, lam, d, rec = multiplier_polish(prox, law, x0, np.zeros((op.dim, op.n_elements)), rtol,
                                            max_iterations, linear, line_search, progress, Record(),
                                            scales=DUAL_SCALES, level_rtol=level_rtol)
         rec.multiplier_iterations, rec.path_eps, rec.path_error = rec.iterations, 0.0, 0.0
         rec.penalty_scale = DUAL_SCALES[-1]  # the last penalty's, in sqrt(g/d)
+        rec.method = "multipliers"
         if rec.converged:
             x, d = _rigid_zones(op, x, d, rtol, law)  # a static heap: u = 0
-            rec.method = "multipliers"
-            return x, lam, d, rec
-        fallback = f"dual-mesh P1 multipliers: {rec.message}; "
-        max_iterations -= rec.iterations
+        else:  # no other discretisation's answer in its place: the run ends unconverged, and says why
+            rec.message = f"p1_dual multipliers: {rec.message}"
+        return x, lam, d, rec
     u, stress, strain, rec = path_following(system, law, x0, rtol, level_rtol, max_iterations, linear,
                                             line_search, progress)
     rec.method, rec.multiplier_updates, rec.defect, rec.multiplier_iterations = "path following", 0, None, 0
@@ -582,12 +628,13 @@ def _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line
         # tau_y to round-off: d ~ 1e-16 1/s), and the cells its rigid faces join share one value
         x, d = _rigid_zones(prox.op, x, d, rtol, law)
         return x, lam, d, rec
-    rec.message = (f"{fallback}exact limit by path following to eps = {rec.path_eps:.3g} 1/s (regularisation "
+    # the vanishing-regularisation limit of the same FV problem: its answer, the polish's failure said
+    rec.message = (f"exact limit by path following to eps = {rec.path_eps:.3g} 1/s (regularisation "
                    f"error {rec.path_error:.1e}); {polish.message}")
     return u, stress, strain, rec
 
 
-def exact_cell_fields(problem, disc, u, lam, strain) -> dict:
+def exact_cell_fields(problem, disc, u, lam, strain, discretization="fv") -> dict:
     """Cell fields (FiPy order) of an exact solution: a cell is yielded where an element at it (a face of
     the cell; a triangle at its node on the dual mesh) carries a strain rate (``d != 0``), and only there
     has a shear rate (the FV cell's Green-Gauss one; the weighted mean ``|d|`` of its triangles) and the
@@ -596,9 +643,7 @@ def exact_cell_fields(problem, disc, u, lam, strain) -> dict:
     from .results import cell_fields
 
     law = problem.rheology
-    op = dual_mesh_of(disc)
-    if op is None or strain.shape[1] != op.n_elements:  # the FV answer (1-D, or the 2-D fallback)
-        op = FaceFluxes(disc)
+    op = dual_mesh_of(disc) if discretization == "p1_dual" else FaceFluxes(disc)
     incidence = op.incidence
     moving = incidence @ (np.linalg.norm(strain, axis=0) > 0).astype(float) > 0
     rate = np.where(moving, op.cell_shear_rate(u, strain), 0.0)

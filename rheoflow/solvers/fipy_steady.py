@@ -30,6 +30,7 @@ from ..problem import Problem
 from ..result import Result
 from ..schema import Int, StrictModel
 from .base import Cells, CellsField, LinearSolverField, ThreadsField, Solver, linear_solver
+from .elimination import FROM as ELIMINATION_FROM
 
 
 SEQUENCING_FROM = 10000  # cells; measured on the heap: 2,880 cells 0.61 s direct vs 0.72 s sequenced, 11,520 cells 2.93 vs 2.25 s
@@ -106,6 +107,22 @@ class FipyParams(StrictModel):
                             f"(true/false); auto = on for Newton on 2-D Cartesian single-field grids of at least "
                             f"{SEQUENCING_FROM} cells")
     sequencing_coarsest: int = Field(16, ge=2, description="cells per axis of the coarsest sequencing grid")
+    discretization: Literal["fv", "p1_dual"] = Field(
+        "fv", description="the discrete problem: fv = cell-centred finite volumes on the FiPy grid (every "
+                          "route); p1_dual = P1 elements on the dual triangulation of a 2-D grid's cell "
+                          "centres (the exact yield-stress solve, rheology.regularization.kind: none); "
+                          "recorded in every result, never switched by the run (docs/numerics.md)")
+    elimination: bool | Literal["auto"] = Field(
+        "auto", description="nonlinear elimination (rheoflow.solvers.elimination): local Newton steps on the "
+                            "residual's support before each global step (true/false); auto = on for the "
+                            "primal-dual Newton on Cartesian single-field grids without Robin sides of at "
+                            f"least {ELIMINATION_FROM} cells")
+    regularization_error_method: Literal["auto", "tangent", "resolve"] = Field(
+        "auto", description="how the regularisation error is estimated (docs/physics.md 4a): resolve = "
+                            "re-solves at eps/10, ...; tangent = one linear solve predicting eps/10, the "
+                            "re-solves where its estimate exceeds 1e-2 or the law has extra fields; auto = "
+                            "tangent from 100,000 cells (drivers.regularization_error.TANGENT_FROM), else "
+                            "resolve")
     threads: int | None = ThreadsField
     regularization_error: bool = Field(
         True, description="estimate the error the regularisation causes in the scene's main observable "
@@ -139,6 +156,14 @@ class FipySteady(Solver):
 
     Params = FipyParams
 
+    @classmethod
+    def check_config(cls, config) -> None:
+        """The options each route uses, and the combinations refused (:mod:`rheoflow.solvers.options`)."""
+        from .options import check
+
+        check(config.solver.params, config.rheology.cls.needs_regularization, config.regularization.kind,
+              len(config.cells()), config.geometry.name)
+
     def solve(self, problem: Problem, initial: np.ndarray | None = None) -> Result:
         return self._solve(problem, initial, self.params)
 
@@ -171,6 +196,7 @@ class FipySteady(Solver):
         x = tangent_predictor(system, linear, system.initial(q0, problem.rheology), previous, problem.rheology)
         rec = Record(linear_solves=1, converged=True)
         result = build_result(system, x, rec, {"solver": self.name, "strategy": "tangent prediction in eps",
+                                               "discretization": "fv",
                                                "linear_solver": linear.describe(),
                                                "message": "first-order prediction in eps (one linear solve)"})
         result.wall_time_s = time.perf_counter() - start
@@ -236,7 +262,7 @@ class FipySteady(Solver):
             if predicted:  # heap 72 x 80, eps/10: 7 Newton steps after it instead of 10
                 x0 = tangent_predictor(system, linear, x0, previous, law)
             iteration = Newton(system, linear, p.line_search, linearization)
-            iteration.eliminate()
+            iteration.eliminate(p.elimination)
             # a re-solve starts from a converged neighbour: inexact from its first step (heap 576 x 640:
             # no SuperLU factorisation in the estimate, whose peak memory it set, 874 against 759 MiB)
             iteration.near = predicted
@@ -260,7 +286,7 @@ class FipySteady(Solver):
                         return system, iteration
                     s = build_system(grid)
                     newton = Newton(s, linear, p.line_search, linearization and PrimalDual(s.momentum))
-                    newton.eliminate()
+                    newton.eliminate(p.elimination)
                     return s, newton
 
                 system, x, rec, grids = sequenced(problem, levels, None if initial is None else x0, make,
@@ -283,7 +309,8 @@ class FipySteady(Solver):
             if not system.coupled:
                 self._kept = (system, linear)  # for a re-solve on this grid (_reused)
         result = build_result(system, x, rec, {
-            "solver": self.name, "strategy": p.strategy, "rtol": p.rtol, "level_rtol": p.level_rtol,
+            "solver": self.name, "strategy": p.strategy, "discretization": "fv", "rtol": p.rtol,
+            "level_rtol": p.level_rtol,
             "convergence_criterion": "relative residual |R|_2 / |R(u=0)|_2", **settings,
             "continuation_scales": np.asarray(scales, float), "residual_floor": rec.floor,
             "message": rec.message or ("converged to the round-off floor of the residual, above rtol"
@@ -300,9 +327,6 @@ class FipySteady(Solver):
 
         p = self.params
         check_exact(problem)
-        if p.strategy != "newton":
-            raise ConfigError("solver.strategy: picard has no exact yield-stress solve; with "
-                              "rheology.regularization.kind: none use strategy: newton")
         disc = system.momentum
         law = problem.rheology
         x0 = (np.zeros(system.n_cells) if initial is None
@@ -310,10 +334,12 @@ class FipySteady(Solver):
         linear = linear_solver(p.linear_solver)
         with ProgressBar(1, label="rheoflow exact", enabled=None if p.progress else False) as bar:
             u, lam, strain, rec = solve_exact(system, law, x0, p.rtol, p.level_rtol, p.max_iterations or 200,
-                                              linear, p.line_search, progress=_reporter(bar, []))
-        fields = exact_cell_fields(problem, disc, u, lam, strain)
+                                              linear, p.line_search, progress=_reporter(bar, []),
+                                              discretization=p.discretization)
+        fields = exact_cell_fields(problem, disc, u, lam, strain, p.discretization)
         message = rec.message or "converged"
-        attrs = {"solver": self.name, "strategy": "exact", "rtol": p.rtol, "level_rtol": p.level_rtol,
+        attrs = {"solver": self.name, "strategy": "exact", "discretization": p.discretization,
+                 "rtol": p.rtol, "level_rtol": p.level_rtol,
                  "convergence_criterion": "relative residual |R|_2 / |R(u=0)|_2 and compatibility defect "
                                           "|A r (g - d)|_2 / |R(u=0)|_2",
                  "exact_method": rec.method, "linear_solver": linear.describe(), "linear_solves": rec.linear_solves,

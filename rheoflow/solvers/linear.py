@@ -31,6 +31,8 @@ shows a PETSc one). Built in:
 """
 from __future__ import annotations
 
+import sys
+
 from abc import ABC, abstractmethod
 
 import numpy as np
@@ -378,7 +380,9 @@ class Auto(LinearSolver):
             # 125 x 250 grid's band, 94 MB), its name kept for describe()
             self._solvers[other] = self._solvers[other].describe()
         if not isinstance(self._solvers.get(kind), LinearSolver):
-            self._solvers[kind] = Banded(max_bandwidth=J.shape[0]) if kind == "banded" else \
+            # no cap of its own: choose() took the band by its work, on every pattern (a cap sized on the
+            # coarsest grid of a sequence refused the next: NGF heap from 3 x 8 cells, "bandwidth 55 exceeds 50")
+            self._solvers[kind] = Banded(max_bandwidth=sys.maxsize) if kind == "banded" else \
                 {"amg": AMG, "superlu": SuperLU, "cholmod_gmres": CholmodGmres}[kind]()
         self.chosen = self._solvers[kind]
         self.chosen.keep_last, self.chosen.coupled = self.keep_last, self.coupled

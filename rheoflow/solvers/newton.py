@@ -119,12 +119,17 @@ class Newton:
         trial = self.system.advance(x, dx, alpha) if hasattr(self.system, "advance") else x + alpha * dx
         return trial, np.linalg.norm(self.system.residual(trial, law))
 
-    def eliminate(self) -> None:
+    def eliminate(self, setting="auto") -> None:
         """Start every global step after a level's first with local Newton steps on the support of the
-        residual (:mod:`rheoflow.solvers.elimination`), where it applies."""
+        residual (:mod:`rheoflow.solvers.elimination`), as ``setting`` (``solver.elimination``) asks:
+        true (refused with its reason where it cannot run), auto (where it can and pays), false."""
+        from ..errors import ConfigError
         from .elimination import LocalElimination
 
-        if LocalElimination.applies(self.system, self.linearization):
+        why = LocalElimination.unsupported(self.system, self.linearization)
+        if setting is True and why:
+            raise ConfigError(f"solver.elimination: true cannot run here: {why}")
+        if LocalElimination.applies(self.system, self.linearization, setting):
             self.elimination = LocalElimination(self.system, self.linearization)
 
     def step(self, x, law):

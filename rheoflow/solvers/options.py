@@ -1,0 +1,84 @@
+"""Which ``solver`` options each route of the FiPy steady solver uses, and the combinations it refuses.
+
+Three routes answer a steady run (docs/numerics.md, "Routes and options"):
+
+- ``newton``: the regularised (or yield-stress-free) problem by Newton, with continuation in eps, grid
+  sequencing, nonlinear elimination, the primal or primal-dual Jacobian and any registered linear solver;
+- ``picard``: the same problem by fixed-point viscosity on FiPy's DiffusionTerm, solved by FiPy's own
+  ``LinearLUSolver`` (no Jacobian, no line search, no grid sequence);
+- ``exact``: a yield-stress law with ``rheology.regularization.kind: none``, by the method of multipliers
+  (:mod:`rheoflow.solvers.exact`), which follows its own penalties (no continuation in eps, no grid
+  sequence, no elimination, its own linearisation) and has no regularisation error to estimate.
+
+A key given in the config (pydantic's ``model_fields_set``) with a value other than its default that its
+route does not use is refused at validation with one line naming it and the key that chose the route
+(exit 2), so that no accepted option is silently dropped; a key left at (or set back to) its default is
+not "given". ``sequencing: false``, ``elimination: false`` and ``regularization_error: false`` say what
+every route without them does, and are accepted everywhere.
+"""
+from __future__ import annotations
+
+from ..config import show_value
+from ..errors import ConfigError
+from .linear import Banded
+
+EVERY_ROUTE = frozenset({"strategy", "cells", "rtol", "max_iterations", "progress", "threads", "discretization"})
+USES = {
+    "newton": None,  # every key
+    "picard": EVERY_ROUTE | {"level_rtol", "continuation", "regularization_error", "regularization_error_method"},
+    "exact": EVERY_ROUTE | {"level_rtol", "line_search", "linear_solver"},
+}
+WHY = {
+    "picard": "solver.strategy: picard, which iterates on FiPy's DiffusionTerm and solves with FiPy's "
+              "LinearLUSolver (no Jacobian, line search, grid sequence or elimination)",
+    "exact": "rheology.regularization.kind: none, whose exact solve follows its own penalties (no continuation "
+             "in eps, grid sequence or elimination, its own linearisation, no regularisation error)",
+}
+OFF = {"sequencing": False, "elimination": False, "regularization_error": False}
+"""Values that ask for nothing a route lacks."""
+
+
+def route(params, yield_stress: bool, kind: str) -> str:
+    """``exact``, ``picard`` or ``newton``: which route answers ``params`` for a law with
+    (``yield_stress``) or without a yield stress regularised by ``kind``."""
+    if yield_stress and kind == "none":
+        return "exact"
+    return params.strategy
+
+
+def check(params, yield_stress: bool, kind: str, dims: int, scene: str) -> None:
+    """Raise a one-line :class:`~rheoflow.errors.ConfigError` for the first option of ``params`` (the
+    ``solver`` section) that cannot work with the rest of the run: a law with (``yield_stress``) or
+    without a yield stress, regularised by ``kind``, on the ``dims``-D scene ``scene``."""
+    which = route(params, yield_stress, kind)
+    if which == "exact" and params.strategy == "picard":
+        raise ConfigError("solver.strategy: picard has no exact yield-stress solve (rheology.regularization.kind: "
+                          "none); use strategy: newton, or a regularisation kind")
+    uses = USES[which]
+    if uses is not None:
+        fields = type(params).model_fields
+        for key in sorted(params.model_fields_set - uses):
+            value = getattr(params, key)
+            if value == fields[key].default or OFF.get(key, object()) is value:
+                continue
+            raise ConfigError(f"solver.{key}: {show_value(value)} is not used with {WHY[which]}; remove it "
+                              f"(--set solver.{key}={_default(fields[key].default)})")
+    if params.discretization == "p1_dual":
+        if which != "exact":
+            raise ConfigError(f"solver.discretization: p1_dual discretises the exact yield-stress problem only "
+                              f"(rheology.regularization.kind: none); with regularization kind "
+                              f"{kind if yield_stress else 'none (a law without yield stress)'} use fv")
+        if dims != 2:
+            raise ConfigError(f"solver.discretization: p1_dual triangulates 2-D grids; geometry.kind: {scene} "
+                              f"is {dims}-D here: use fv")
+    if params.linearization == "primal_dual" and not yield_stress:
+        raise ConfigError("solver.linearization: primal_dual needs a yield-stress law (the yield stress is its "
+                          "dual face variable); this law has none: use auto or primal")
+    if params.linear_solver == "banded" and dims != 1:
+        raise ConfigError(f"solver.linear_solver: banded takes bands of at most {Banded.MAX_BANDWIDTH} unknowns (1-D "
+                          f"grids); geometry.kind: {scene} is {dims}-D here: use auto or superlu")
+
+
+def _default(value) -> str:
+    """A default as ``--set`` writes it."""
+    return "null" if value is None else str(value).lower() if isinstance(value, bool) else str(value)

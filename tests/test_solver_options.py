@@ -1,0 +1,120 @@
+"""The solver's routes and options (rheoflow.solvers.options; docs/numerics.md, "Routes and options"):
+every option a route does not use is refused at validation naming both keys, the discretisation is a
+choice of its own recorded in every result, and the exact solve never answers with another
+discretisation's solution."""
+import numpy as np
+import pytest
+
+import rheoflow
+from rheoflow.config import load_config
+from rheoflow.errors import ConfigError
+
+EXACT = {"kind": "none"}
+HEAP = {"kind": "heap", "theta_deg": 22.6, "depth": 0.07526}
+INCLINE = {"kind": "inclined_plane", "theta_deg": 25.0, "depth": 0.01}
+
+
+def config(solver, regularization=None, geometry=INCLINE, model="mu_i"):
+    rheology = {"model": model, **({"regularization": regularization} if regularization else {})}
+    return {"rheology": rheology, "geometry": geometry, "solver": solver}
+
+
+REFUSED = [  # (config, what the one line names)
+    (config({"continuation": [1e-2, 1e-4]}, EXACT), ["solver.continuation", "rheology.regularization.kind: none",
+                                                    "--set solver.continuation=null"]),
+    (config({"sequencing": True}, EXACT), ["solver.sequencing", "rheology.regularization.kind: none"]),
+    (config({"linearization": "primal"}, EXACT), ["solver.linearization", "rheology.regularization.kind: none"]),
+    (config({"elimination": True}, EXACT), ["solver.elimination", "rheology.regularization.kind: none"]),
+    (config({"regularization_error_method": "tangent"}, EXACT), ["solver.regularization_error_method", "kind: none"]),
+    (config({"strategy": "picard"}, EXACT), ["solver.strategy: picard", "rheology.regularization.kind: none"]),
+    (config({"strategy": "picard", "linear_solver": "superlu"}), ["solver.linear_solver", "solver.strategy: picard"]),
+    (config({"strategy": "picard", "linearization": "primal_dual"}), ["solver.linearization", "solver.strategy: picard"]),
+    (config({"strategy": "picard", "line_search": False}), ["solver.line_search", "solver.strategy: picard"]),
+    (config({"strategy": "picard", "sequencing": True}), ["solver.sequencing", "solver.strategy: picard"]),
+    (config({"discretization": "p1_dual"}), ["solver.discretization: p1_dual", "rheology.regularization.kind"]),
+    (config({"discretization": "p1_dual"}, EXACT), ["solver.discretization: p1_dual", "inclined_plane is 1-D"]),
+    (config({"linearization": "primal_dual"}, model="newtonian"), ["solver.linearization: primal_dual", "yield"]),
+    (config({"linear_solver": "banded", "cells": [16, 20]}, geometry=HEAP), ["solver.linear_solver: banded",
+                                                                             "heap is 2-D"]),
+]
+
+
+@pytest.mark.parametrize("data, names", REFUSED, ids=lambda v: str(v)[:60] if isinstance(v, dict) else None)
+def test_an_option_its_route_cannot_use_is_refused_in_one_line_naming_both_keys(data, names):
+    with pytest.raises(ConfigError) as info:
+        load_config(data)
+    text = str(info.value)
+    assert "\n" not in text
+    for name in names:
+        assert name in text, (name, text)
+
+
+@pytest.mark.parametrize("solver, regularization", [
+    ({"sequencing": False, "elimination": False, "regularization_error": False}, EXACT),  # what the route does anyway
+    ({"continuation": None, "linearization": "auto"}, EXACT),  # set back to the defaults
+    ({"strategy": "picard", "linear_solver": "auto", "sequencing": "auto"}, None),
+    ({"discretization": "fv"}, EXACT),
+])
+def test_options_that_ask_for_nothing_the_route_lacks_are_accepted(solver, regularization):
+    load_config(config(solver, regularization))
+
+
+def test_the_cli_refuses_with_exit_2_before_writing(cli, tmp_path):
+    out = tmp_path / "r.h5"
+    code, _, err = cli("run", "configs/heap/jop2006_fig3.yaml", "--set", "rheology.regularization.kind=none",
+                       "-o", out)
+    assert code == 2 and "solver.continuation" in err and "kind: none" in err and not out.exists()
+
+
+def test_every_route_records_its_strategy_and_discretization():
+    incline = rheoflow.run(config({"cells": 40}))
+    picard = rheoflow.run(config({"cells": 40, "strategy": "picard"}))
+    exact = rheoflow.run(config({"cells": 40}, EXACT))
+    assert (incline.attrs["strategy"], incline.attrs["discretization"]) == ("newton", "fv")
+    assert (picard.attrs["strategy"], picard.attrs["discretization"]) == ("picard", "fv")
+    assert (exact.attrs["strategy"], exact.attrs["discretization"]) == ("exact", "fv")
+    for discretization in ("fv", "p1_dual"):
+        heap = rheoflow.run(config({"cells": [16, 20], "discretization": discretization}, EXACT, HEAP))
+        assert heap.converged and heap.attrs["discretization"] == discretization
+
+
+def heap_exact(discretization, rtol, cells=(36, 40), **solver):
+    return rheoflow.run(config({"cells": list(cells), "rtol": rtol, "discretization": discretization, **solver},
+                               EXACT, HEAP))
+
+
+def test_the_p1_exact_heap_gives_one_answer_at_every_tolerance():
+    """The multiplier loop settles to the last penalty's round-off where rtol lies below it, instead of
+    running out of updates and answering with the FV problem's solution (3 % away at this grid)."""
+    runs = {rtol: heap_exact("p1_dual", rtol) for rtol in (1e-8, 1e-10, 1e-12)}
+    q = {rtol: r.diagnostics["Q_star"] for rtol, r in runs.items()}
+    for rtol, r in runs.items():
+        assert r.converged and r.attrs["exact_method"] == "multipliers" and r.attrs["discretization"] == "p1_dual"
+        assert q[rtol] == pytest.approx(q[1e-8], rel=1e-6), q
+    assert "round-off floor" in runs[1e-12].attrs["message"]
+    fv = heap_exact("fv", 1e-10)
+    assert fv.converged and fv.attrs["discretization"] == "fv"
+    assert abs(fv.diagnostics["Q_star"] / q[1e-8] - 1) > 1e-2  # another discrete problem: it is not the answer
+
+
+def test_a_p1_exact_solve_that_fails_ends_unconverged_naming_it_not_with_the_fv_answer(cli, tmp_path):
+    failed = heap_exact("p1_dual", 1e-10, max_iterations=15)
+    assert not failed.converged and failed.attrs["discretization"] == "p1_dual"
+    assert failed.attrs["message"].startswith("p1_dual multipliers:")
+    assert "path following" not in failed.attrs["message"]
+    code, _, err = cli("run", "--set", "geometry.kind=heap", "--set", "geometry.depth=0.07526",
+                       "--set", "rheology.regularization.kind=none", "--set", "solver.cells=[36, 40]",
+                       "--set", "solver.discretization=p1_dual", "--set", "solver.max_iterations=15",
+                       "-o", tmp_path / "f.h5")
+    assert code == 4 and "p1_dual multipliers" in err
+
+
+def test_auto_sizes_its_banded_solver_on_every_grid_of_a_sequence():
+    """NGF on the heap sequenced from 4 cells per axis: the band grows from grid to grid (it was capped at
+    the coarsest matrix's size: 'bandwidth 55 exceeds 50'); the answer is the unsequenced one's."""
+    ngf = {"model": "nonlocal_fluidity"}
+    base = {"rheology": ngf, "geometry": {**HEAP, "depth": 0.03}, "solver": {"cells": [24, 32], "rtol": 1e-10}}
+    direct = rheoflow.run(base)
+    sequenced = rheoflow.run({**base, "solver": {**base["solver"], "sequencing": True, "sequencing_coarsest": 4}})
+    assert direct.converged and sequenced.converged and sequenced.attrs["sequencing"] != "off"
+    assert np.max(np.abs(sequenced.u - direct.u)) <= 1e-6 * np.max(np.abs(direct.u))
