@@ -105,7 +105,7 @@ def test_sequenced_and_direct_solves_agree_and_the_choice_is_recorded():
 
 def test_auto_sequencing_only_where_it_was_measured_to_pay():
     from rheoflow.config import load_config
-    from rheoflow.solvers.fipy_steady import SEQUENCING_FROM, sequencing_pays
+    from rheoflow.solvers.routes import SEQUENCING_FROM, sequencing_pays
     from rheoflow.solvers.system import System
 
     n = 2 * int(SEQUENCING_FROM**0.5)  # even (the heap's full width), and 4x the threshold

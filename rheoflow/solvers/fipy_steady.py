@@ -25,63 +25,13 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..errors import ConfigError
 from ..problem import Problem
 from ..result import Result
 from ..schema import Int, StrictModel
 from .base import Cells, CellsField, LinearSolverField, ThreadsField, Solver, linear_solver
+from .build import build_system
 from .elimination import FROM as ELIMINATION_FROM
-
-
-SEQUENCING_FROM = 10000  # cells; measured on the heap: 2,880 cells 0.61 s direct vs 0.72 s sequenced, 11,520 cells 2.93 vs 2.25 s
-COLLECT_FROM = 10000  # cells from which the system's build ends with a garbage collection (build_system)
-MMAP_FROM = 100000  # cells from which large blocks are mapped and unmapped, not kept by malloc (build_system)
-MMAP_THRESHOLD = 16 << 20  # bytes; heap 1000 x 1000 (with cvxopt / without): 24.0 s, 1704 MiB / 36.9 s, 1750 MiB
-# (4 MiB: 25.5 s, 1593 / 38.1 s, 1695, large arrays faulted in again each Newton step; 32 MiB: 24.5 s,
-# 1728 / 36.0 s, 1834, near the 2 GB goal); 576 x 640: 4 MiB 7.9 s, 32 MiB 7.3 s
-
-
-def build_system(problem):
-    """The discrete system of ``problem`` (:class:`rheoflow.solvers.system.System`).
-
-    On large grids a garbage collection follows: FiPy's mesh, which the operators are built from and
-    do not keep, lies in reference cycles that only the cycle collector frees, and the solve itself
-    allocates too few Python objects to trigger it (heap 576 x 640, 184,320 cells: 160 of the build's
-    290 MiB were such garbage; 1000 x 1000: ~430 MiB, alive through the whole solve). From
-    ``MMAP_FROM`` cells, glibc's malloc is told to map every block of at least ``MMAP_THRESHOLD``
-    bytes on its own (``mallopt(M_MMAP_THRESHOLD)``, for the rest of the process), so that a freed
-    array or factor goes back to the system instead of staying in the heap, where the next, differently
-    sized ones did not fit into it (its default threshold rises to 32 MiB after the first large free)."""
-    import gc
-
-    from .system import System
-
-    if problem_cells(problem) >= MMAP_FROM:
-        _map_large_blocks()
-    system = System(problem)
-    if system.n_cells >= COLLECT_FROM:
-        gc.collect()
-    return system
-
-
-def problem_cells(problem) -> int:
-    return math.prod(problem.shape)
-
-
-_MAPPED = False
-
-
-def _map_large_blocks() -> None:
-    global _MAPPED
-    if _MAPPED:
-        return
-    _MAPPED = True
-    try:
-        import ctypes
-
-        ctypes.CDLL("libc.so.6").mallopt(-3, MMAP_THRESHOLD)  # M_MMAP_THRESHOLD (glibc's malloc.h)
-    except (OSError, AttributeError):  # not glibc: its own allocator stands
-        pass
+from .routes import SEQUENCING_FROM, NewtonRoute, PicardRoute, tangent_predictor
 
 
 class FipyParams(StrictModel):
@@ -136,12 +86,25 @@ class FipyParams(StrictModel):
         return self
 
 
-def sequencing_pays(problem, system) -> bool:
-    """``solver.sequencing: auto``: where it was measured to pay, a 2-D Cartesian single-field problem
-    (the heap) of at least ``SEQUENCING_FROM`` cells. Not on cylindrical grids (the split-bottom cell at
-    240 x 96 no longer converges in 200 Newton steps sequenced, 37 direct) nor coupled fields."""
-    return (problem.dimension == 2 and problem.coordinates.name == "cartesian" and not system.coupled
-            and system.n_cells >= SEQUENCING_FROM)
+def continuation_levels(law, rate, scales):
+    """``(levels, scales)``: the law at each scale of the continuation (:func:`continuation_schedule`,
+    in units of ``rate`` = sqrt(g/d)) down to its own eps; the law alone where it is not regularised."""
+    reg = law.regularization
+    if reg.kind == "none":
+        return [law], []
+    scales = continuation_schedule(reg.eps / rate, scales)
+    return [law.with_eps(s * rate) for s in scales], scales
+
+
+def _start(system, law, initial, fields):
+    """``(x0, warm)``: the system's start from the velocity ``initial`` (and the extra ``fields``) in
+    the problem's order, or its own start; ``warm`` where it came from ``initial``."""
+    from .results import to_fipy_order
+
+    q0 = None if initial is None else system.momentum.from_velocity(to_fipy_order(np.asarray(initial, float)))
+    extra = None if fields is None or q0 is None else {k: to_fipy_order(np.asarray(v, float))
+                                                       for k, v in fields.items()}
+    return system.initial(q0, law, extra), q0 is not None
 
 
 def continuation_schedule(target: float, scales: list[float] | None) -> list[float]:
@@ -221,93 +184,30 @@ class FipySteady(Solver):
         return system, linear
 
     def _solve(self, problem, initial, p, previous=None, fields=None, reuse=False) -> Result:
+        """One solve: the exact route (:meth:`_solve_exact`) for a yield-stress law without
+        regularisation, else the continuation in eps by the ``strategy``'s route
+        (:mod:`rheoflow.solvers.routes`), from ``initial`` (and its extra ``fields``) if given, moved
+        towards the answer where ``previous`` (the law ``initial`` solves) is given."""
         from ..progress import ProgressBar
-        from .continuation import continuation
-        from .newton import Newton, PrimalDual
-        from .picard import LINEAR_SOLVER as PICARD_LU, Picard
-        from .results import build_result, to_fipy_order
-        from .sequencing import sequenced
+        from .results import build_result
 
         start = time.perf_counter()
         reused = self._reused(problem) if reuse else None
         self._kept = None
         system = reused[0] if reused else build_system(problem)
         law = problem.rheology
-        reg = law.regularization
-        if reg.kind == "none" and law.needs_regularization:  # a yield-stress law, solved exactly
+        if law.regularization.kind == "none" and law.needs_regularization:  # a yield-stress law, solved exactly
             return self._solve_exact(problem, system, initial, start)
-        if reg.kind == "none":
-            levels, scales = [law], []
-        else:
-            rate = problem.material.shear_rate_scale
-            scales = continuation_schedule(reg.eps / rate, p.continuation)
-            levels = [law.with_eps(s * rate) for s in scales]
-        q0 = None if initial is None else system.momentum.from_velocity(to_fipy_order(np.asarray(initial, float)))
-        x0 = system.initial(q0, law, None if fields is None or q0 is None else
-                            {k: to_fipy_order(np.asarray(v, float)) for k, v in fields.items()})
-        linearization, predicted = None, False
-        if p.strategy == "newton":
-            # yield-stress flows converge in about half the steps with the primal-dual Jacobian (heap
-            # 36 x 80: 51 -> 35 linear solves; Bingham film: 50 -> 25; static incline: 40 -> 24)
-            applies = PrimalDual.applies(problem)
-            if p.linearization == "primal_dual" and not applies:
-                raise ConfigError(f"solver.linearization: primal_dual needs a yield-stress law with a "
-                                  f"regularisation on a single-field problem; {law.name} here is not one")
-            if applies and p.linearization != "primal":
-                linearization = PrimalDual(system.momentum)
-                if previous is not None and q0 is not None:
-                    linearization.warm(x0, previous)
-            linear = reused[1] if reused else linear_solver(p.linear_solver)
-            predicted = previous is not None and q0 is not None
-            if predicted:  # heap 72 x 80, eps/10: 7 Newton steps after it instead of 10
-                x0 = tangent_predictor(system, linear, x0, previous, law)
-            iteration = Newton(system, linear, p.line_search, linearization)
-            iteration.eliminate(p.elimination)
-            # a re-solve starts from a converged neighbour: inexact from its first step (heap 576 x 640:
-            # no SuperLU factorisation in the estimate, whose peak memory it set, 874 against 759 MiB)
-            iteration.near = predicted
-            sequencing = p.sequencing is True or (p.sequencing == "auto" and sequencing_pays(problem, system))
-            settings = {"linear_solver": linear.describe(),
-                        "newton_linearization": linearization.name if linearization else "primal (exact Jacobian)"}
-            max_iterations = p.max_iterations or 200
-        else:
-            if system.coupled or problem.coordinates.name != "cartesian":
-                raise ConfigError(f"solver.strategy: picard solves Cartesian single-field problems; {law.name} "
-                                  f"on {problem.coordinates.name} coordinates needs strategy: newton")
-            iteration = Picard(system)
-            sequencing = False
-            settings = {"linear_solver": PICARD_LU}
-            max_iterations = p.max_iterations or 20000
+        levels, scales = continuation_levels(law, problem.material.shear_rate_scale, p.continuation)
+        x0, warm = _start(system, law, initial, fields)
+        route = (NewtonRoute(problem, system, p, reused and reused[1]) if p.strategy == "newton"
+                 else PicardRoute(problem, system, p))
+        x0 = route.prepare(x0, previous if warm else None, law)
         with ProgressBar(len(levels), label=f"rheoflow {p.strategy}",
                          enabled=None if p.progress else False) as bar:
-            if sequencing:
-                def make(grid):  # the system and its Newton iteration on one grid of the hierarchy
-                    if grid is problem:
-                        return system, iteration
-                    s = build_system(grid)
-                    newton = Newton(s, linear, p.line_search, linearization and PrimalDual(s.momentum))
-                    newton.eliminate(p.elimination)
-                    return s, newton
-
-                system, x, rec, grids = sequenced(problem, levels, None if initial is None else x0, make,
-                                                  p.rtol, max_iterations, p.sequencing_coarsest,
-                                                  8, p.level_rtol, progress=_reporter(bar, scales))
-            else:
-                x, rec = continuation(system, levels, x0, iteration, p.rtol, p.level_rtol, max_iterations,
-                                      progress=_reporter(bar, scales))
-                grids = []
-        rec.linear_solves += int(predicted)  # the predictor's solve
-        settings["sequencing"] = ", ".join(
-            f"{'x'.join(map(str, g['shape']))}: {g['iterations']} iterations" + (f" (+{g['local']} local)" if g["local"] else "")
-            for g in grids) if grids else "off"
-        if p.strategy == "newton":  # after the solve: an automatic choice names what it used
-            local = sum(g["local"] for g in grids) if grids else \
-                (iteration.elimination.iterations if iteration.elimination else 0)
-            settings["nonlinear_elimination"] = (f"{local} local Newton steps on the residual's support "
-                                                 f"(rheoflow.solvers.elimination)" if local else "off")
-            settings["linear_solver"] = linear.describe()
-            if not system.coupled:
-                self._kept = (system, linear)  # for a re-solve on this grid (_reused)
+            system, x, rec, grids = route.run(levels, x0, initial is not None, _reporter(bar, scales))
+        settings = route.settings(system, grids, rec)  # after the solve: an automatic choice names what it used
+        self._kept = route.kept
         result = build_result(system, x, rec, {
             "solver": self.name, "strategy": p.strategy, "discretization": "fv", "rtol": p.rtol,
             "level_rtol": p.level_rtol,
@@ -317,7 +217,6 @@ class FipySteady(Solver):
                                        if rec.floor_limited else "converged")})
         result.wall_time_s = time.perf_counter() - start
         return result
-
 
     def _solve_exact(self, problem, system, initial, start):
         """``regularization.kind: none``: path following and multiplier updates (:mod:`rheoflow.solvers.exact`)."""
@@ -362,29 +261,6 @@ class FipySteady(Solver):
                         residual_history=np.asarray(rec.history, float), attrs=attrs, units=field_units(problem))
         result.wall_time_s = time.perf_counter() - start
         return result
-
-
-def tangent_predictor(system, linear, x, previous, law):
-    """``x + (eps - eps_prev) dx/deps`` from the converged ``x`` of ``previous`` (``law`` at another eps):
-    ``J dx/deps = -dR/deps``, the derivative by a difference in eps at fixed ``x``. Creep in a rigid zone
-    is linear in eps, so this predicts it; one linear solve, inexact (to ``PREDICTOR_FORCING``) where
-    the linear solver takes a forcing term: a prediction needs no more, and an exact one was a SuperLU
-    factorisation beside the Cholesky factor (heap 576 x 640: the estimate's peak 649 -> 728 MiB)."""
-    e0, e1 = previous.regularization.eps, law.regularization.eps
-    h = 1e-4 * e0
-    R, J = system.residual_and_jacobian(x, previous)
-    dR = (system.residual(x, previous.with_eps(e0 + h)) - R) / h
-    inexact = hasattr(linear, "takes_forcing") and linear.takes_forcing(J)
-    if inexact:
-        linear.forcing = PREDICTOR_FORCING
-    try:
-        return x - (e1 - e0) * linear.solve(J, dR)
-    finally:
-        if inexact:
-            linear.forcing = None
-
-
-PREDICTOR_FORCING = 1e-4
 
 
 def _reporter(bar, scales):
