@@ -69,6 +69,90 @@ def unsupported(problem) -> str | None:
     return None
 
 
+def _node_grid(problem):
+    """``(coords, node)``: the node coordinates of each direction (cell centres, and the side nodes of
+    walls and symmetry planes; none on a free surface) and, on the node grid, each node's unknown
+    (the cell index in FiPy order, y fastest; -1 on a wall node)."""
+    spec = problem.velocity
+    ay, az = problem.axes
+    coords, ids = [], []
+    for k, axis in enumerate((ay, az)):
+        x, index = [axis.faces[0], *axis.centres, axis.faces[-1]], [-1, *range(axis.cells), -1]
+        for at, end, cell in ((0, "min", 0), (-1, "max", axis.cells - 1)):
+            bc = spec.boundaries[f"{axis.name}_{end}"]
+            if bc.kind == "dirichlet":
+                continue  # a wall node: known (-1)
+            if _unloaded(problem, k, axis.faces[at], (ay, az)):
+                x.pop(at)  # a free surface: no node (the half cell beside it carries no energy)
+                index.pop(at)
+            else:
+                index[at] = cell  # a symmetry plane: the mirror image of the last cell's node
+        coords.append(np.array(x))
+        ids.append(np.array(index))
+    iy, iz = np.meshgrid(*ids, indexing="ij")
+    return coords, np.where((iy >= 0) & (iz >= 0), iy + iz * ay.cells, -1)
+
+
+def _wall_values(problem, coords, cylindrical):
+    """The unknown's value at each wall node of the node grid (0 elsewhere): each wall side's value,
+    averaged where two walls meet; in cylindrical coordinates of the unknown omega = u/r, on the axis
+    its limit u(r)/r at r = 1e-9 R."""
+    spec = problem.velocity
+    ay, az = problem.axes
+    Y, Z = np.meshgrid(*coords, indexing="ij")
+    radius = np.maximum(Y, 1e-9 * ay.faces[-1]) if cylindrical else np.ones(Y.shape)
+    value, count = np.zeros(Y.shape), np.zeros(Y.shape)
+    point = {ay.name: radius if cylindrical else Y, az.name: Z}
+    for k, axis in enumerate((ay, az)):
+        for end, at in (("min", 0), ("max", -1)):
+            bc = spec.boundaries[f"{axis.name}_{end}"]
+            if bc.kind != "dirichlet":
+                continue
+            on = np.zeros(Y.shape, bool)
+            if k == 0:
+                on[at, :] = True
+            else:
+                on[:, at] = True
+            v = bc.evaluate(bc.value, {n: c[on] for n, c in point.items()}, int(on.sum()))
+            value[on] += v / radius[on]
+            count[on] += 1
+    return np.where(count > 0, value / np.maximum(count, 1), 0.0)
+
+
+def _triangles(problem, coords, cylindrical):
+    """``(nodes, b, weights, pressure)`` of the corner triangles: per rectangle of the node grid and per
+    corner, the corner node, its y- and its z-neighbour (flat indices into the node grid), the gradient
+    weights ``g_T = sum_a b[T, a] u_a``, the weight ``|T|`` (``|T| r_T`` in (r, z)) and the pressure at
+    the rectangle's centre."""
+    ay, az = problem.axes
+    shape = (len(coords[0]), len(coords[1]))
+    A, B = np.meshgrid(np.arange(shape[0] - 1), np.arange(shape[1] - 1), indexing="ij")
+    A, B = A.ravel(), B.ravel()
+    hy = coords[0][A + 1] - coords[0][A]
+    hz = coords[1][B + 1] - coords[1][B]
+    centre = {ay.name: 0.5 * (coords[0][A] + coords[0][A + 1]),
+              az.name: 0.5 * (coords[1][B] + coords[1][B + 1])}
+    P = np.asarray(problem.pressure(centre), float) * np.ones(len(A))
+    tri_nodes, tri_b, tri_w = [], [], []
+    for da, db in ((0, 0), (1, 0), (0, 1), (1, 1)):
+        sy, sz = 1 - 2 * da, 1 - 2 * db  # +1 if the neighbour lies at larger y (z)
+        ca, cb = A + da, B + db
+        corners = (ca, cb), (ca + sy, cb), (ca, cb + sz)
+        tri_nodes.append(np.stack([np.ravel_multi_index(c, shape) for c in corners], axis=1))
+        b = np.zeros((len(A), 3, 2))
+        b[:, 0, 0], b[:, 1, 0] = -sy / hy, sy / hy
+        b[:, 0, 1], b[:, 2, 1] = -sz / hz, sz / hz
+        w = hy * hz / 4
+        if cylindrical:  # d_T = r_T grad omega_T, weight |T| r_T (r dr dz), r_T the centroid's radius
+            r_T = (2 * coords[0][ca] + coords[0][ca + sy]) / 3
+            b *= r_T[:, None, None]
+            w = w * r_T
+        tri_b.append(b)
+        tri_w.append(w)
+    return (np.concatenate(tri_nodes), np.concatenate(tri_b), np.concatenate(tri_w),
+            np.concatenate([P] * 4))
+
+
 class DualMesh:
     """The P1 operators (see the module docstring) of ``problem``'s velocity; the interface
     :class:`rheoflow.solvers.exact.ProximalSystem` uses: ``pressure``, ``weights`` (per triangle),
@@ -81,79 +165,13 @@ class DualMesh:
         why = unsupported(problem)
         if why:
             raise ValueError(f"dual-mesh P1: {why}")
-        spec = problem.velocity
         ay, az = problem.axes
-        ny, nz = ay.cells, az.cells
-        self.n_cells = ny * nz
+        self.n_cells = ay.cells * az.cells
         self.dim = 2
-        coords, ids = [], []
-        for k, axis in enumerate((ay, az)):  # node coordinates of each direction, side nodes included
-            x, index = [axis.faces[0], *axis.centres, axis.faces[-1]], [-1, *range(axis.cells), -1]
-            for at, end, cell in ((0, "min", 0), (-1, "max", axis.cells - 1)):
-                bc = spec.boundaries[f"{axis.name}_{end}"]
-                if bc.kind == "dirichlet":
-                    continue  # a wall node: known (-1)
-                if _unloaded(problem, k, axis.faces[at], (ay, az)):
-                    x.pop(at)  # a free surface: no node (the half cell beside it carries no energy)
-                    index.pop(at)
-                else:
-                    index[at] = cell  # a symmetry plane: the mirror image of the last cell's node
-            coords.append(np.array(x))
-            ids.append(np.array(index))
-        Y, Z = np.meshgrid(*coords, indexing="ij")
-        iy, iz = np.meshgrid(*ids, indexing="ij")
-        node = np.where((iy >= 0) & (iz >= 0), iy + iz * ny, -1)  # FiPy order: y fastest
-        # wall values at the wall nodes: each wall side's value, averaged where two walls meet; in
-        # cylindrical coordinates of the unknown omega = u/r, on the axis its limit u(r)/r at r = 1e-9 R
         cylindrical = isinstance(problem.coordinates, Cylindrical)
-        radius = np.maximum(Y, 1e-9 * ay.faces[-1]) if cylindrical else np.ones(Y.shape)
-        value, count = np.zeros(Y.shape), np.zeros(Y.shape)
-        point = {ay.name: radius if cylindrical else Y, az.name: Z}
-        for k, axis in enumerate((ay, az)):
-            for end, at in (("min", 0), ("max", -1)):
-                bc = spec.boundaries[f"{axis.name}_{end}"]
-                if bc.kind != "dirichlet":
-                    continue
-                on = np.zeros(Y.shape, bool)
-                if k == 0:
-                    on[at, :] = True
-                else:
-                    on[:, at] = True
-                v = bc.evaluate(bc.value, {n: c[on] for n, c in point.items()}, int(on.sum()))
-                value[on] += v / radius[on]
-                count[on] += 1
-        value = np.where(count > 0, value / np.maximum(count, 1), 0.0)
-
-        # corner triangles: per rectangle (a, b), the corner node, its y-neighbour, its z-neighbour
-        A, B = np.meshgrid(np.arange(Y.shape[0] - 1), np.arange(Y.shape[1] - 1), indexing="ij")
-        A, B = A.ravel(), B.ravel()
-        hy = coords[0][A + 1] - coords[0][A]
-        hz = coords[1][B + 1] - coords[1][B]
-
-        centre = {ay.name: 0.5 * (coords[0][A] + coords[0][A + 1]),
-                  az.name: 0.5 * (coords[1][B] + coords[1][B + 1])}
-        P = np.asarray(problem.pressure(centre), float) * np.ones(len(A))
-        tri_nodes, tri_b, tri_w, tri_P = [], [], [], []
-        for da, db in ((0, 0), (1, 0), (0, 1), (1, 1)):
-            sy, sz = 1 - 2 * da, 1 - 2 * db  # +1 if the neighbour lies at larger y (z)
-            ca, cb = A + da, B + db
-            corners = (ca, cb), (ca + sy, cb), (ca, cb + sz)
-            tri_nodes.append(np.stack([np.ravel_multi_index(c, Y.shape) for c in corners], axis=1))
-            b = np.zeros((len(A), 3, 2))
-            b[:, 0, 0], b[:, 1, 0] = -sy / hy, sy / hy
-            b[:, 0, 1], b[:, 2, 1] = -sz / hz, sz / hz
-            w = hy * hz / 4
-            if cylindrical:  # d_T = r_T grad omega_T, weight |T| r_T (r dr dz), r_T the centroid's radius
-                r_T = (2 * coords[0][ca] + coords[0][ca + sy]) / 3
-                b *= r_T[:, None, None]
-                w = w * r_T
-            tri_b.append(b)
-            tri_w.append(w)
-            tri_P.append(P)
-        flat = np.concatenate(tri_nodes)  # (m, 3) indices into the node grid
-        self.b = np.concatenate(tri_b)  # (m, 3, 2): g_T = sum_a b[T, a] u_a
-        self.weights = np.concatenate(tri_w)
-        self.pressure = np.concatenate(tri_P)
+        coords, node = _node_grid(problem)
+        value = _wall_values(problem, coords, cylindrical)
+        flat, self.b, self.weights, self.pressure = _triangles(problem, coords, cylindrical)
         m = len(self.weights)
         self.n_elements = m
         self.nodes = node.ravel()[flat]  # unknown index, -1 on a wall node
@@ -173,7 +191,12 @@ class DualMesh:
                                      (self.n_cells,)).copy()
         e = np.nonzero(known)[0]
         self.incidence = sp.csr_matrix((np.ones(len(e)), (self.nodes[known], e)), shape=(self.n_cells, m))
-        # the stiffness pattern: per triangle the 3 x 3 block of its known nodes, summed into CSC
+        self._stiffness_pattern(known)
+
+    def _stiffness_pattern(self, known):
+        """Per triangle the 3 x 3 block of its known nodes, summed into CSC: the fixed maps from the
+        triangles' coefficients to the Jacobian's data (:meth:`jacobian`)."""
+        m = self.n_elements
         pair = known[:, :, None] & known[:, None, :]
         r = np.broadcast_to(self.nodes[:, :, None], (m, 3, 3))[pair]
         c = np.broadcast_to(self.nodes[:, None, :], (m, 3, 3))[pair]

@@ -466,91 +466,135 @@ def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_s
     until the defect is below ``rtol``; the penalty's strain-rate scale runs through ``scales`` (in
     sqrt(g/d)), one update per scale, and stays at the last (the method of multipliers with increasing
     penalty: the first levels are Huber regularisations of falling scale, each about its multiplier),
-    those before the last solved to ``level_rtol`` only. Returns ``(u, lam, d, record)`` (the record of the updates only)."""
-    from .continuation import Record, continuation
-    from .newton import Newton
+    those before the last solved to ``level_rtol`` only. Returns ``(u, lam, d, record)`` (the record of
+    the updates only; :class:`_Updates` runs them)."""
+    return _Updates(prox, law, rtol, max_iterations, linear, line_search, progress, rec, scales,
+                    level_rtol).run(x, stress)
 
-    rate = law.material.shear_rate_scale
-    level = prox.level(scales[0] * rate, stress)
-    variational = getattr(prox.op, "variational", False)  # its balance is an energy's gradient
 
-    def iteration(prox, linear, line_search):
-        return EnergyNewton(prox, linear) if variational and line_search else Newton(prox, linear, line_search)
+class _Updates:
+    """The loop of :func:`multiplier_polish`: a u-solve per level, then the stopping tests
+    (:meth:`_stops`), the next level (:meth:`_next`: a larger penalty on the way down, Anderson-mixed
+    multipliers at the last) and the u-start of the next solve (:meth:`_restart`)."""
 
-    loose = rtol if len(scales) == 1 or level_rtol is None else max(rtol, level_rtol)  # way-points' tolerance
-    out = Record()
-    x, sub = continuation(prox, [level], x, iteration(prox, linear, line_search), loose, loose,
-                          max_iterations - rec.iterations, progress)
-    _add(out, sub)
-    ref = prox.reference_norm(level)
-    out.multiplier_updates = 0
-    lam, strain, defect = prox.defect(x, level)
-    out.defect = defect / ref
-    history = []  # Anderson mixing of the multiplier updates (Walker & Ni 2011), at the last penalty
-    current = level.lam
-    previous, settled, out.settled, change = math.inf, None, False, math.inf
-    while out.converged and (out.defect > rtol or not out.multiplier_updates):  # one update at least:
-        # the d-compatible restart makes rigid zones exactly rigid
-        final = out.multiplier_updates >= len(scales) - 1  # at the last penalty
-        support = _support(strain, rtol, rate)
-        if final and settled is not None and np.array_equal(support, settled[1]):
-            change, before = float(np.linalg.norm(x - settled[0]) / max(np.linalg.norm(x), _TINY)), change
-            verdict = _settled(change, before, rtol)
+    def __init__(self, prox, law, rtol, max_iterations, linear, line_search, progress, rec, scales, level_rtol):
+        self.prox, self.law, self.rtol, self.scales, self.rec = prox, law, rtol, scales, rec
+        self.max_iterations, self.linear, self.line_search, self.progress = max_iterations, linear, line_search, progress
+        self.rate = law.material.shear_rate_scale
+        self.variational = getattr(prox.op, "variational", False)  # its balance is an energy's gradient
+        self.loose = rtol if len(scales) == 1 or level_rtol is None else max(rtol, level_rtol)  # way-points'
+        self.history = []  # Anderson mixing of the multiplier updates (Walker & Ni 2011), at the last penalty
+        self.previous, self.settled, self.change = math.inf, None, math.inf
+
+    def _solve(self, x, level, tol):
+        """The u-equation of ``level`` from ``x`` to ``tol``, its cost added to the record."""
+        from .continuation import continuation
+        from .newton import Newton
+
+        prox = self.prox
+        iteration = (EnergyNewton(prox, self.linear) if self.variational and self.line_search
+                     else Newton(prox, self.linear, self.line_search))
+        x, sub = continuation(prox, [level], x, iteration, tol, tol,
+                              self.max_iterations - self.rec.iterations - self.out.iterations, self.progress)
+        _add(self.out, sub)
+        lam, strain, defect = prox.defect(x, level)
+        self.out.defect = defect / self.ref
+        return x, lam, strain
+
+    def run(self, x, stress):
+        from .continuation import Record
+
+        out = self.out = Record()
+        level = self.prox.level(self.scales[0] * self.rate, stress)
+        self.ref = self.prox.reference_norm(level)
+        x, lam, strain = self._solve(x, level, self.loose)
+        out.multiplier_updates, out.settled = 0, False
+        self.current = level.lam
+        while out.converged and (out.defect > self.rtol or not out.multiplier_updates):  # one update at
+            # least: the d-compatible restart makes rigid zones exactly rigid
+            final = out.multiplier_updates >= len(self.scales) - 1  # at the last penalty
+            if self._stops(x, strain, final):
+                break
+            level = self._next(level, lam, final)
+            x = self._restart(x, level, strain, final)
+            x, lam, strain = self._solve(x, level, self.rtol if final else self.loose)  # a way-point: loosely
+            out.multiplier_updates += 1
+        return x, lam, strain, out
+
+    def _stops(self, x, strain, final) -> bool:
+        """True where the updates end here: settled (converged), the defect at its round-off floor
+        (converged), or stalled / out of budget (unconverged); the record says which."""
+        out, rtol = self.out, self.rtol
+        if final and self._settles(x, strain):
+            return True
+        if final and out.defect <= DEFECT_FLOOR and out.defect > 0.5 * self.previous:
+            out.floor_limited = True
+            out.message = (f"compatibility defect {out.defect:.2e} stalled at its round-off floor, above rtol "
+                           f"{rtol:g}")
+            return True
+        stalled = final and not self.variational and out.defect > STALL * self.previous  # (FV: the tail)
+        if (out.multiplier_updates >= MAX_UPDATES + len(self.scales) - 1
+                or self.rec.iterations + out.iterations >= self.max_iterations or stalled):
+            out.converged = False
+            out.message = (f"multiplier updates stalled after {out.multiplier_updates} (compatibility defect "
+                           f"{out.defect:.2e} above rtol {rtol:g})")
+            return True
+        return False
+
+    def _settles(self, x, strain) -> bool:
+        """At the last penalty: True where the velocity has settled with the yielded set fixed over the
+        last update (:func:`_settled`); the defect left is then the rigid zones' stress, not unique."""
+        out, rtol = self.out, self.rtol
+        support = _support(strain, rtol, self.rate)
+        if self.settled is not None and np.array_equal(support, self.settled[1]):
+            change = float(np.linalg.norm(x - self.settled[0]) / max(np.linalg.norm(x), _TINY))
+            verdict = _settled(change, self.change, rtol)
+            self.change = change
             if verdict:
-                out.settled = True  # velocity and yielded set fixed: the defect left is the rigid stress's
+                out.settled = True
                 out.floor_limited = verdict == "floor"
                 out.message = (f"velocity settled to {change:.1e} relative "
                                + (f"(rtol {rtol:g}) " if verdict == "rtol" else
                                   f"(the last penalty's round-off floor, above rtol {rtol:g}) ")
                                + f"and yielded set fixed over the last update (compatibility defect "
                                  f"{out.defect:.2e}: the stress of rigid zones, not unique)")
-                break
-        elif final:
-            change = math.inf  # the yielded set moved: the velocity's change is no floor
-        settled = (x.copy(), support) if final else None
-        if final and out.defect <= DEFECT_FLOOR and out.defect > 0.5 * previous:
-            out.floor_limited = True
-            out.message = (f"compatibility defect {out.defect:.2e} stalled at its round-off floor, above rtol "
-                           f"{rtol:g}")
-            break
-        stalled = final and not variational and out.defect > STALL * previous  # (FV: the tail, see above)
-        if (out.multiplier_updates >= MAX_UPDATES + len(scales) - 1
-                or rec.iterations + out.iterations >= max_iterations or stalled):
-            out.converged = False
-            out.message = (f"multiplier updates stalled after {out.multiplier_updates} (compatibility defect "
-                           f"{out.defect:.2e} above rtol {rtol:g})")
-            break
-        if not final:  # the next, larger penalty about the updated multiplier
-            level = prox.level(scales[out.multiplier_updates + 1] * rate, lam)
-            current = lam
+                return True
         else:
-            previous = out.defect
-            history.append((current.ravel().copy(), (lam - current).ravel()))
-            history = history[-(ANDERSON_DEPTH + 1):]
-            nxt = lam.ravel()
-            if len(history) > 1:
-                dX = np.array([b[0] - a[0] for a, b in zip(history, history[1:])]).T
-                dF = np.array([b[1] - a[1] for a, b in zip(history, history[1:])]).T
-                gamma, *_ = np.linalg.lstsq(dF, history[-1][1], rcond=None)
-                nxt = history[-1][0] + history[-1][1] - (dX + dF) @ gamma
-            current = nxt.reshape(lam.shape)
-            level = Multiplier(law, level.r, current, level.scale)
-        # start from the velocity compatible with d, unless the grid cannot match d (two walls fix the
-        # integral of the gradient) and the previous velocity balances the new level better
-        if final or len(scales) == 1:  # at a fixed penalty (one factorisation serves every update); on
-            # the dual mesh's way down it costs more Newton steps than it saves (heap 72 x 80: 101 vs 93)
-            compatible = prox.compatible_velocity(level, strain)
-            out.linear_solves += 1
-            if np.linalg.norm(prox.residual(compatible, level)) <= np.linalg.norm(prox.residual(x, level)):
-                x = compatible
-        tol = rtol if final else loose  # a way-point: loosely
-        x, sub = continuation(prox, [level], x, iteration(prox, linear, line_search), tol, tol,
-                              max_iterations - rec.iterations - out.iterations, progress)
-        _add(out, sub)
-        out.multiplier_updates += 1
-        lam, strain, defect = prox.defect(x, level)
-        out.defect = defect / ref
-    return x, lam, strain, out
+            self.change = math.inf  # the yielded set moved: the velocity's change is no floor
+        self.settled = (x.copy(), support)
+        return False
+
+    def _next(self, level, lam, final):
+        """The next level: on the way down the next, larger penalty about the updated multiplier; at the
+        last penalty the Anderson-mixed multiplier."""
+        if not final:
+            self.current = lam
+            return self.prox.level(self.scales[self.out.multiplier_updates + 1] * self.rate, lam)
+        self.previous = self.out.defect
+        current = self.current
+        self.history = (self.history + [(current.ravel().copy(), (lam - current).ravel())])[-(ANDERSON_DEPTH + 1):]
+        nxt, history = lam.ravel(), self.history
+        if len(history) > 1:
+            dX = np.array([b[0] - a[0] for a, b in zip(history, history[1:])]).T
+            dF = np.array([b[1] - a[1] for a, b in zip(history, history[1:])]).T
+            gamma, *_ = np.linalg.lstsq(dF, history[-1][1], rcond=None)
+            nxt = history[-1][0] + history[-1][1] - (dX + dF) @ gamma
+        self.current = nxt.reshape(lam.shape)
+        return Multiplier(self.law, level.r, self.current, level.scale)
+
+    def _restart(self, x, level, strain, final):
+        """The u-start of the next solve: the velocity compatible with ``d``, unless the grid cannot match
+        ``d`` (two walls fix the integral of the gradient) and ``x`` balances the new level better. Only
+        at a fixed penalty (one factorisation serves every update); on the dual mesh's way down it costs
+        more Newton steps than it saves (heap 72 x 80: 101 vs 93)."""
+        if not (final or len(self.scales) == 1):
+            return x
+        prox = self.prox
+        compatible = prox.compatible_velocity(level, strain)
+        self.out.linear_solves += 1
+        if np.linalg.norm(prox.residual(compatible, level)) <= np.linalg.norm(prox.residual(x, level)):
+            return compatible
+        return x
 
 
 def solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear=None, line_search=True,
