@@ -93,10 +93,29 @@ def test_the_numerical_stopping_height_is_the_closed_form_for_a_zero_base_fluidi
 
 
 def test_no_flux_at_the_base_has_no_stopping_height_and_no_layer_flows_below_mu_s():
+    """h_stop = 0 and h_stop = inf leave h/h_stop (and h_stop itself) undefined: NaN with the reason, a
+    converged answer, not an overflow (docs/results.md, "Undefined values")."""
     r = incline(theta=25.0, h=0.002, cells=100, wall_fluidity="no_flux")  # the uniform mode s_0 = mu - mu_s
+    assert r.converged, r.attrs["message"]
     assert r.diagnostics["h_stop"] == 0.0 and r.diagnostics["branch"] == "flowing" and r.u[-1] > 0
+    assert math.isnan(r.diagnostics["h_over_h_stop"]) and r.attrs["nan_means_undefined"] == "h_over_h_stop h_stop"
+    undefined = yaml.safe_load(r.attrs["undefined"])
+    assert list(undefined) == ["h_over_h_stop"] and "h_stop = 0" in undefined["h_over_h_stop"]
     r = incline(theta=20.0, h=0.05, cells=100)  # tan(theta) < mu_s: stable at every depth
-    assert r.diagnostics["h_stop"] == math.inf and r.diagnostics["branch"] == "static"
+    assert r.converged and r.diagnostics["branch"] == "static" and np.all(r.u == 0)
+    assert math.isnan(r.diagnostics["h_stop"]) and math.isnan(r.diagnostics["h_over_h_stop"])
+    assert "tan(theta) <= mu_s" in yaml.safe_load(r.attrs["undefined"])["h_stop"]
+
+
+def test_the_no_flux_incline_runs_from_the_cli_with_exit_0_and_says_what_is_undefined(cli, tmp_path):
+    out = tmp_path / "no_flux.h5"
+    code, stdout, stderr = cli("run", ROOT / "configs" / "inclined_plane" / "bagnold_glass_25deg.yaml",
+                               "--set", "rheology.model=nonlocal_fluidity", "--set", "rheology.wall_fluidity=no_flux",
+                               "--set", "solver.cells=100", "-o", out)
+    assert code == 0, stderr
+    back = rheoflow.load(out)
+    assert back.converged and math.isnan(back.diagnostics["h_over_h_stop"]) and back.diagnostics["h_stop"] == 0
+    assert "h_stop = 0" in yaml.safe_load(back.attrs["undefined"])["h_over_h_stop"]
 
 
 def test_below_the_stopping_height_the_layer_is_static_and_above_it_flows():

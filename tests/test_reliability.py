@@ -89,6 +89,21 @@ def test_a_result_with_a_nan_is_marked_unconverged():
     assert refuse_non_finite(ok).converged
 
 
+def test_undefined_is_not_non_finite_but_an_infinity_or_a_nan_elsewhere_still_is():
+    """NaN is an answer only in a diagnostic the scene declares undefined there (root attribute
+    ``nan_means_undefined``); an infinity there, or a NaN in the fields beside it, is still refused."""
+    def result(h_over_h_stop, u_mid=0.5):
+        return Result(mesh={"z": np.arange(3.0)}, fields={"u": np.array([0.0, u_mid, 1.0])}, converged=True,
+                      iterations=1, residual_history=np.array([1e-12]), diagnostics={"h_over_h_stop": h_over_h_stop},
+                      attrs={"nan_means_undefined": "h_over_h_stop h_stop"})
+    assert refuse_non_finite(result(np.nan)).converged
+    for bad, where in ((result(np.inf), "/diagnostics/h_over_h_stop"), (result(np.nan, np.nan), "/fields/u")):
+        assert not refuse_non_finite(bad).converged and where in bad.attrs["message"]
+    undeclared = result(np.nan)
+    undeclared.attrs["nan_means_undefined"] = "band_width"
+    assert not refuse_non_finite(undeclared).converged
+
+
 # -- 4. limits --------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("args", [["--set", "solver.cells=1000000000"],

@@ -60,8 +60,6 @@ def finish(geometry, problem, result, tally=None, extra=None, solver=None):
         _, snaps = geometry.full_domain(problem, dict(result.mesh), snaps, leading=1)
         result.snapshots = {"t": result.snapshots["t"], **snaps}
     result.attrs.update(problem.notes)
-    if geometry.undefined_observables:
-        result.attrs["nan_means_undefined"] = " ".join(sorted(geometry.undefined_observables))
     if tally is not None:
         result.attrs.update(tally.attrs())
     result.diagnostics = {**observables, **accuracy}  # what the geometry's diagnostics may build on
@@ -74,6 +72,7 @@ def finish(geometry, problem, result, tally=None, extra=None, solver=None):
         result.units["/diagnostics/regularization_error_extrapolated"] = geometry.observable_units.get(
             accuracy["regularization_error_observable"], "1")
     _record_headline(geometry, result)
+    _record_undefined(geometry, result)
     message = warning_text(problem, accuracy)
     if message:
         result.warn(message)
@@ -91,6 +90,23 @@ def _record_headline(geometry, result) -> None:
     hints = geometry.headline_hints(result.diagnostics)
     if hints:
         result.attrs["headline_hints"] = yaml.safe_dump(hints, sort_keys=False)
+
+
+def _record_undefined(geometry, result) -> None:
+    """Root attributes ``nan_means_undefined`` (the scene's undefined-where-absent diagnostics that this
+    result has, space-separated) and ``undefined`` (YAML: each of them that is NaN here -> why it does
+    not exist), from ``Geometry.undefined_observables`` (docs/results.md, "Undefined values")."""
+    import yaml
+
+    declared = geometry.undefined_observables
+    present = [k for k in sorted(declared) if k in result.diagnostics or k in result.time]
+    if not present:
+        return
+    result.attrs["nan_means_undefined"] = " ".join(present)
+    nan = {k: declared[k] for k in present
+           if np.any(np.isnan(np.asarray(result.diagnostics.get(k, result.time.get(k)), float)))}
+    if nan:
+        result.attrs["undefined"] = yaml.safe_dump(nan, sort_keys=False, width=1000)
 
 
 def non_finite(result) -> list[str]:

@@ -39,10 +39,13 @@ class Geometry(ABC):
     """Profiles (``/diagnostics`` datasets) across a wall-bounded axis: key -> the profile of that axis's
     coordinates (also the axis's name). A plot of one adds each wall's own value at its end
     (:func:`rheoflow.plot.wall_profile`)."""
-    undefined_observables: ClassVar[frozenset[str]] = frozenset()
-    """Observables that are NaN where the quantity does not exist (a fitted shear band where the surface
-    shows none): recorded in the root attribute ``nan_means_undefined``, so that NaN there is an answer,
-    not a numerical failure (docs/reliability.md)."""
+    undefined_observables: ClassVar[Mapping[str, str]] = {}
+    """Scalar diagnostics (observables or not) that are NaN where the quantity does not exist, each with
+    the reason (a fitted shear band where the surface shows none; ``h/h_stop`` without a finite, positive
+    ``h_stop``). :func:`rheoflow.drivers.base.finish` lists those the result has in the root attribute
+    ``nan_means_undefined`` and, for each that is NaN there, the reason in the root attribute
+    ``undefined``, so that NaN there is an answer, not a numerical failure; an infinity never is
+    (docs/results.md, "Undefined values"; docs/reliability.md)."""
 
     def __init__(self, params: BaseModel, material: Material):
         self.params = params

@@ -45,6 +45,10 @@ class InclinedPlane(Geometry):
     Params = InclinedPlaneParams
     default_cells = (200,)
     grid_dimensions = (1,)
+    undefined_observables = {  # a nonlocal law's stopping height (docs/nonlocal.md)
+        "h_stop": "no stopping height: tan(theta) <= mu_s, so no depth flows (every depth is stable)",
+        "h_over_h_stop": "no finite, positive stopping height: h_stop = 0 (every depth flows, e.g. "
+                         "wall_fluidity: no_flux) or none (tan(theta) <= mu_s, no depth flows)"}
 
     @property
     def theta(self) -> float:
@@ -181,7 +185,9 @@ class InclinedPlane(Geometry):
         result.units.update({"/diagnostics/depth": "m", "/diagnostics/theta_deg": "deg"})
         h_stop = self.stopping_height(problem.rheology, problem.shape)
         if h_stop is not None:
-            d.update({"h_stop": h_stop, "h_over_h_stop": self.params.depth / h_stop if h_stop > 0 else math.inf})
+            finite = 0 < h_stop < math.inf  # else undefined_observables says why (NaN, not an overflow)
+            d.update({"h_stop": h_stop if math.isfinite(h_stop) else math.nan,
+                      "h_over_h_stop": self.params.depth / h_stop if finite else math.nan})
             result.units.update({"/diagnostics/h_stop": "m", "/diagnostics/h_over_h_stop": "1"})
             if result.diagnostics.get("branch") != "static":
                 d["branch"] = "flowing"

@@ -215,19 +215,25 @@ class SimpleShear(Geometry):
     # -- diagnostics --------------------------------------------------------------------------------
 
     observable_units = {"wall_velocity": "m/s", "surface_velocity": "m/s", "flow_rate": "m^2/s"}
+    undefined_observables = {"wall_velocity": "stress-controlled above the limiting friction: no rate of the flow "
+                                              "curve carries the plate's stress, so the top cell cannot be "
+                                              "extrapolated to the plate (surface_velocity is the top cell's)"}
     headline = {"shear_stress": "shear stress", "friction": "friction mu", "inertial_number": "inertial number I",
                 "shear_rate": "shear rate", "surface_velocity": "surface velocity", "flow_rate": "flow rate"}
 
     def observables(self, problem, fields):
         """``wall_velocity`` [m/s]: imposed (rate-controlled), or the top cell's value extrapolated to
-        the plate with the rate the flow curve gives there (stress-controlled); ``surface_velocity``,
-        the velocity of the top cell [m/s], and ``flow_rate``, int u dz across the gap [m^2/s]."""
+        the plate with the rate the flow curve gives there (stress-controlled; NaN where no rate carries
+        the stress, a start-up that accelerates without bound: :attr:`undefined_observables`);
+        ``surface_velocity``, the velocity of the top cell [m/s], and ``flow_rate``, int u dz across the
+        gap [m^2/s]."""
         p, u = self.params, fields["u"]
         observed = {"surface_velocity": float(u[-1]), "flow_rate": float(np.sum(u * problem.axes[0].widths))}
         if self.rate_controlled:
             return {"wall_velocity": p.wall_velocity, **observed}
-        rate = problem.rheology.unregularised().shear_rate(p.shear_stress, self.pressure_at(p.gap))
-        return {"wall_velocity": float(u[-1] + 0.5 * problem.axes[0].widths[-1] * rate), **observed}
+        rate = float(problem.rheology.unregularised().shear_rate(p.shear_stress, self.pressure_at(p.gap)))
+        extrapolated = u[-1] + 0.5 * problem.axes[0].widths[-1] * rate if math.isfinite(rate) else math.nan
+        return {"wall_velocity": float(extrapolated), **observed}
 
     def diagnostics(self, problem, result):
         d, profiles = self._state(problem.rheology, result)

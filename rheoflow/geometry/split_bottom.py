@@ -62,7 +62,9 @@ class SplitBottom(Geometry):
     stalls for a strongly shear-thinning Carreau fluid (n = 0.3, lambda = 2 s: lambda |gd| ~ 1-10 at the
     disc edge), residual 0.3-0.5 after 200 iterations; at 0.05 rad/s it converges in 5 (docs/cylindrical.md)."""
     observable_units = {"band_centre": "m", "band_width": "m", "surface_omega_at_disc_edge": "1"}
-    undefined_observables = frozenset({"band_centre", "band_width"})  # NaN: no band at the surface
+    undefined_observables = {name: "no shear band at the surface: omega/Omega there does not cross 1/2 (the band has "
+                                   "not reached it, or closes below it), or the error-function fit failed"
+                             for name in ("band_centre", "band_width")}
     main_observable = "band_width"  # what the regularisation-error estimate concerns (the centre barely moves)
 
     def problem(self, rheology, cells):
