@@ -36,7 +36,8 @@ def plot_time_series(result, path: str | Path) -> Path:
     t = series["t"]
     ax = axes[0]
     drawn = []
-    observed = [k for k in series if k not in ("t", "dt", "steady_residual", "newton_iterations")]
+    controller = ("t", "dt", "steady_residual", "acceleration", "residual_floor", "newton_iterations")
+    observed = [k for k in series if k not in controller]
     # the scene's observables (surface velocity, flow rate, ...), dimensional ones first
     for key in sorted(observed, key=lambda k: (result.unit(f"/time/{k}") == "1", k)):
         final = series[key][-1]
@@ -52,7 +53,9 @@ def plot_time_series(result, path: str | Path) -> Path:
     ax.legend()
     ax = axes[1]
     ax.loglog(t[1:], series["dt"][1:], ".", ms=3, label=label("dt"))
-    ax.loglog(t[1:], np.maximum(series["steady_residual"][1:], 1e-300), label=label("steady_residual"))
+    for key in ("steady_residual", "acceleration"):  # the steady test (docs/transient.md, "Steady state")
+        if key in series:  # files written before the acceleration was recorded have the residual only
+            ax.loglog(t[1:], np.maximum(series[key][1:], 1e-300), label=label(key))
     ax.set(xlabel=label("t"), title=f"{result.attrs.get('scheme', '')}: {len(t) - 1} steps")
     ax.legend()
     if profiles:

@@ -54,6 +54,8 @@ QUANTITIES: dict[str, Quantity] = {
     "flowing_thickness_profile": Q("flowing thickness", "h", "m"),
     "theta_found_deg": Q("slope found", r"\theta", "deg"),
     "steady_residual": Q("steady residual", r"|R|/|R_0|", "1", "log"),
+    "acceleration": Q("acceleration", r"|\rho V \dot u|/|R_0|", "1", "log"),
+    "residual_floor": Q("round-off floor of the residual", r"|R|_{\rm floor}/|R_0|", "1", "log"),
     "l2_error": Q("L2 error against the exact profile", "", "1", "log"),
     "yielded_fraction": Q("yielded fraction", ""), "domain_depth": Q("domain depth", "H", "m"),
     "creep_relative": Q("regularisation creep", r"Q_{\rm creep}/Q", "1", "log"),

@@ -240,15 +240,18 @@ class Result:
              if a.get("solver") != "analytic" else f"{self.converged}: analytic, no solve; {a.get('method', 'exact')}"),
         ]
         if self.time:  # transient runs
+            steady = "steady state reached" if a.get("steady_state_reached") else "no steady state"
             rows.append(("time", f"{a.get('steps')} steps ({a.get('rejected_steps_error', 0)} rejected), dt "
-                                 f"{a.get('dt_min', float('nan')):.2e} .. {a.get('dt_max', float('nan')):.2e} s"))
+                                 f"{a.get('dt_min', float('nan')):.2e} .. {a.get('dt_max', float('nan')):.2e} s; "
+                                 f"t = {a.get('t_final', float('nan')):.6g} s, {steady}"))
         for key, label, hint in self.headline():
             unit = self.unit(f"/diagnostics/{key}")
             rows.append((label, f"{d[key]:.6g} {'' if unit == '1' else unit}".rstrip() + (f"  {hint}" if hint else "")))
         for key, label, unit in (("l2_error", "L2 error vs exact", ""),  # the accuracy of any answer
                                  ("regularization_error", "regularisation error", "(estimated, relative)")):
             if key in d:
-                rows.append((label, f"{d[key]:.6g} {unit}".rstrip()))
+                unknown = key == "regularization_error" and np.isnan(d[key])  # the warnings say why
+                rows.append((label, "not estimated (see the warnings)" if unknown else f"{d[key]:.6g} {unit}".rstrip()))
         rows += [("note", note) for note in (d.get("notes") or "").split("; ") if note]
         rows.append(("wall time", f"{self.wall_time_s:.3f} s"))
         width = max(len(label) for label, _ in rows)

@@ -144,6 +144,75 @@ def test_static_slope_stays_at_rest_within_the_regularisation_bound():
     assert r.converged and r.attrs["steady_state_reached"]
     assert 0 < np.max(np.abs(r.u)) <= creep * h
     assert not r.fields["yielded"].any()
+    # and the regularisation-error estimate says so, as the steady solver's does: all creep, with a warning
+    assert r.diagnostics["regularization_error"] == math.inf
+    assert any("all regularisation creep" in w for w in r.warnings), r.warnings
+
+
+# -- the steady question: a steady stop a plug can meet, and no steady state claimed at t_end ------------
+
+BINGHAM_PLUG = {"rheology": {"model": "bingham", "yield_stress": 30.0},  # plug: the top 64 % of the layer
+                "geometry": {"kind": "inclined_plane", "theta_deg": 25.0, "depth": 0.01}}
+
+
+def test_a_moving_bingham_plug_reaches_the_steady_stop_before_t_end():
+    """The plug's regularised viscosity puts the round-off floor of |R(u)| (1.5e-7 of the forces) above
+    steady_rtol = 1e-8: the residual alone never passes (it marched to t_end before), the acceleration
+    from the change of u does, and the state is the steady solver's to steady_rtol."""
+    r = rheoflow.run({**BINGHAM_PLUG, "solver": {"backend": "fipy_transient", "cells": 100, "t_end": 100.0}})
+    steady = rheoflow.run({**BINGHAM_PLUG, "solver": {"cells": 100}})
+    assert steady.attrs["message"].startswith("converged to the round-off floor")  # the steady solver's view
+    assert r.converged and r.attrs["steady_state_reached"] and r.attrs["t_final"] < 10.0
+    assert r.attrs["final_steady_residual"] > r.attrs["steady_rtol"]  # above rtol, within its floor
+    assert r.attrs["final_steady_residual"] <= r.attrs["final_residual_floor"]
+    assert r.attrs["final_acceleration"] == r.time["acceleration"][-1] <= r.attrs["steady_rtol"]
+    assert r.attrs["message"].startswith("steady state at t = ") and not r.warnings
+    assert rel_error(r.u, steady.u) < 1e-7
+    # regularisation error: the steady solver's estimate, from a march at eps/10 to its steady state
+    assert r.diagnostics["regularization_error"] == pytest.approx(steady.diagnostics["regularization_error"],
+                                                                  rel=1e-2)
+
+
+def test_a_start_up_that_ends_at_t_end_short_of_steady_is_not_reported_steady():
+    r, unit = startup(10, cells=50, steady=True)
+    short = rheoflow.run({"geometry": {"kind": "inclined_plane", "theta_deg": 25.0, "depth": 10 * D},
+                          "rheology": {"regularization": {"scale": 1e-6}},
+                          "solver": {"backend": "fipy_transient", "cells": 50, "t_end": 5 * unit}})
+    assert r.attrs["steady_state_reached"] and r.attrs["t_final"] > 5 * unit  # steady only later
+    # it did what it was asked (march to t_end: converged, exit 0) but claims no steady state
+    assert short.converged and not short.attrs["steady_state_reached"]
+    assert short.attrs["t_final"] == pytest.approx(5 * unit, rel=1e-12)
+    assert short.attrs["final_acceleration"] > short.attrs["steady_rtol"]
+    assert "before steady state" in short.attrs["message"] and "not the steady answer" in short.attrs["message"]
+    assert any(w.startswith("no steady state by t_end") for w in short.warnings), short.warnings
+    assert "no steady state" in short.summary() and "steady state reached" in r.summary()
+    # its regularisation error is not estimated (that re-solves a steady state), and it says why
+    assert math.isnan(short.diagnostics["regularization_error"])
+    assert "before a steady state" in short.diagnostics["regularization_error_message"]
+    assert any("could not be estimated" in w for w in short.warnings)
+    assert not short.u[-1] == pytest.approx(r.u[-1], rel=1e-3)  # it really is short of steady
+
+
+def test_asked_not_to_stop_a_run_says_whether_it_ended_steady_and_does_not_warn():
+    r = film(t_end=100 * T_FILM, stop_at_steady=False, dt_max=T_FILM)
+    assert r.converged and r.attrs["t_final"] == pytest.approx(100 * T_FILM) and r.attrs["steady_state_reached"]
+    assert "in steady state there" in r.attrs["message"] and not r.warnings
+    early = film(t_end=0.1 * T_FILM, stop_at_steady=False)
+    assert early.converged and not early.attrs["steady_state_reached"] and not early.warnings
+    assert "before steady state" in early.attrs["message"]
+
+
+def test_an_accelerating_layer_is_never_steady():
+    """Above the limiting friction (tau/P = 1 > mu_2) nothing stops the acceleration: u grows without
+    bound, and the acceleration stays a fixed part of the force (0.36 of it), so no steady state."""
+    geometry = {"kind": "simple_shear", "gap": 0.01, "pressure": 100.0, "shear_stress": 100.0}
+    r = rheoflow.run({"geometry": geometry, "solver": {"backend": "fipy_transient", "cells": 50, "t_end": 1.0}})
+    assert r.converged and not r.attrs["steady_state_reached"]
+    v = r.time["surface_velocity"]
+    assert np.all(np.diff(v) > 0) and v[-1] > 50 * v[np.searchsorted(r.time["t"], 0.01)]
+    assert np.min(r.time["acceleration"]) > 0.1 and any("no steady state" in w for w in r.warnings)
+    # the plate's velocity from the flow curve does not exist there: NaN with its reason, not an overflow
+    assert np.all(np.isnan(r.time["wall_velocity"])) and "no rate of the flow curve" in r.attrs["undefined"]
 
 
 def test_simple_shear_start_up_with_gravity_reaches_the_exact_band():
@@ -243,3 +312,18 @@ def test_bad_transient_input_exits_2_with_one_line_each(cli, sets, needle, lines
     code, _, err = cli(*argv)
     assert code == 2 and needle in err and err.count("\n") == lines, err
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_the_automatic_depth_refuses_a_march_that_did_not_reach_steady_state():
+    """Each deepening is decided on the steady flow: a march stopped at t_end short of it is unconverged."""
+    geometry = {"kind": "heap", "width": 30 * D, "theta_deg": 22.6}  # no depth: chosen automatically
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IllPosedWarning)
+        short = rheoflow.run({"geometry": geometry, "solver": {"backend": "fipy_transient", "cells": [12, 24],
+                                                               "t_end": 1e-3}})
+        enough = rheoflow.run({"geometry": geometry, "solver": {"backend": "fipy_transient", "cells": [12, 24],
+                                                                "t_end": 100.0}})
+    assert not short.converged and not short.attrs["steady_state_reached"]
+    assert short.attrs["message"].startswith("the automatic depth needs the steady flow")
+    assert "raise solver.t_end or give geometry.depth" in short.attrs["message"]
+    assert enough.converged and enough.attrs["steady_state_reached"]

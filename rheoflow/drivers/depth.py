@@ -50,6 +50,16 @@ def solve_at(geometry, solver, rheology, cells, theta_deg, depth, tally, initial
     return problem, result
 
 
+def unsteady(solver, result, depth) -> None:
+    """A time-marching solve that ended at ``t_end`` short of steady state is not converged here: the
+    depth is chosen on the steady flow (docs/transient.md, "Steady state")."""
+    if solver.transient and result.converged and not result.attrs.get("steady_state_reached"):
+        result.converged = False
+        result.attrs["message"] = (f"the automatic depth needs the steady flow of each domain, and the "
+                                   f"march on the domain {depth:.4g} m deep {result.attrs.get('message')}; raise "
+                                   "solver.t_end or give geometry.depth")
+
+
 def solve_auto_depth(geometry, solver, rheology, cells, theta_deg, tally, initial=None, initial_problem=None):
     """Solve at ``theta_deg``, deepening the domain until a static zone separates flow and base."""
     if geometry.fixed_depth is not None:
@@ -62,6 +72,7 @@ def solve_auto_depth(geometry, solver, rheology, cells, theta_deg, tally, initia
     for _ in range(MAX_DEEPENINGS + 1):
         problem, result = solve_at(geometry, solver, rheology, cells, theta_deg, depth, tally, initial,
                                    initial_problem)
+        unsteady(solver, result, depth)
         flowing = deepest_yielded_depth(problem, result)
         if not result.converged or flowing <= (1 - STATIC_MARGIN) * depth:
             return problem, result

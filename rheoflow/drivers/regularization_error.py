@@ -73,8 +73,11 @@ def regularised(problem) -> bool:
 def estimate(geometry, solver, problem, result, observables: dict) -> dict:
     """Diagnostics of the regularisation error of ``result`` (converged, on the solved domain):
     ``regularization_error`` (relative), the observable it concerns, its extrapolation to eps = 0, the
-    re-solves' cost. Empty where the answer is not regularised, not converged, the solver is a
-    time-marching one, or its parameters say ``regularization_error: false``.
+    re-solves' cost. Empty where the answer is not regularised, not converged, or the solver's
+    parameters say ``regularization_error: false``. A time-marching solver's answer is estimated where it
+    reached a steady state (the re-solve marches from it to the steady state at ``eps/K``:
+    ``FipyTransient.resolve``); a state at ``t_end`` short of steady gets NaN and the reason
+    (:func:`_unsteady`), which the warning reports.
 
     Where the estimate exceeds 1 (the answer is mostly regularisation, the error not yet asymptotic in
     eps), the re-solve is repeated at ``eps/K^2``, ... (at most :data:`MAX_LEVELS`) and ``O(0)`` is
@@ -82,9 +85,10 @@ def estimate(geometry, solver, problem, result, observables: dict) -> dict:
     name = main_observable(geometry, observables)
     wanted = getattr(solver.params, "regularization_error", True)  # solver.regularization_error: false
     if (not wanted or name is None or not regularised(problem) or not result.converged
-            or getattr(solver, "transient", False)
             or not np.isfinite(observables[name])):  # an observable undefined here (no band): nothing to estimate
         return {}
+    if solver.transient and not result.attrs.get("steady_state_reached"):
+        return _unsteady(name, result)
     law = problem.rheology
     tangent = _tangent(geometry, solver, problem, result, observables, name)
     if tangent is not None:
@@ -112,6 +116,15 @@ def estimate(geometry, solver, problem, result, observables: dict) -> dict:
     d["regularization_error"] = _relative(values[0], extrapolated)
     d["regularization_error_extrapolated"] = extrapolated
     return d
+
+
+def _unsteady(name, result) -> dict:
+    """No estimate for a transient state short of steady: the re-solve answers a steady problem, and
+    the error of a state at ``t_end`` would need the whole march again at ``eps/K``."""
+    message = (f"the run stopped at t = {result.attrs.get('t_final', math.nan):.4g} s, before a steady state; the "
+               f"estimate re-solves a steady state, and a transient state's would need the march again at eps/{K:g}")
+    return {**_cost(name, "none: not a steady state", 0, 0, 0, time.perf_counter()),
+            "regularization_error": math.nan, "regularization_error_message": message}
 
 
 def _observe(geometry, problem, state, name) -> float:

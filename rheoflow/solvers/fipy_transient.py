@@ -7,10 +7,14 @@ variable-step BDF2 in time, Newton on each step and adaptive steps from a local 
 (:mod:`rheoflow.solvers.timestepping`). The regularised law is used at its target scale throughout
 (the time step, not an eps continuation, keeps each Newton solve close to its start).
 
-Stops at ``t_end``, or earlier at steady state: when the relative steady residual
-``|R(u)|_2 / |R(0)|_2`` (the steady backend's convergence criterion, i.e. the acceleration relative to
-the driving force) falls below ``steady_rtol``. Every accepted step is recorded in ``Result.time``
-(``t``, ``dt``, ``steady_residual``, ``newton_iterations``, and the scene's own observables, e.g.
+Stops at ``t_end``, or earlier at steady state: when the acceleration ``|rho V du/dt|_2 / |R(0)|_2``
+(from the step's BDF derivative) is at most ``steady_rtol`` and the steady residual ``|R(u)|_2 / |R(0)|_2``
+is too, or lies within its round-off floor (:meth:`March.is_steady`; docs/transient.md, "Steady
+state"). ``converged`` says the march did what was asked (reached ``t_end`` or stopped steady);
+``steady_state_reached`` answers the steady question, and a run that reached ``t_end`` short of it says
+so in its message and warnings. Every accepted step is recorded in ``Result.time``
+(``t``, ``dt``, ``steady_residual``, ``acceleration``, ``residual_floor``, ``newton_iterations``, and the
+scene's own observables, e.g.
 ``surface_velocity`` and ``flow_rate``: the same definitions as its steady diagnostics, with the same
 units); ``Result.snapshots`` holds ``u`` and ``shear_rate`` (and ``ill_posed`` for mu(I)-type laws, and
 a law's extra fields) at the requested ``output_times``. A law's extra fields (a fluidity) are
@@ -22,6 +26,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
@@ -45,8 +50,10 @@ class FipyTransientParams(StrictModel):
     cells: Cells = CellsField
     t_end: float = Field(10.0, gt=0, description="final time [s] (the run may stop earlier at steady state)")
     output_times: list[float] = Field(default_factory=list, description="times [s] of field snapshots, in [0, t_end]")
-    stop_at_steady: bool = Field(True, description="stop once the steady residual is below steady_rtol")
-    steady_rtol: float = Field(1e-8, gt=0, lt=1, description="relative steady residual |R(u)|/|R(0)| of steady state")
+    stop_at_steady: bool = Field(True, description="stop at a steady state (acceleration and steady residual "
+                                                   "within steady_rtol); false: march to t_end")
+    steady_rtol: float = Field(1e-8, gt=0, lt=1, description="acceleration |rho V du/dt|/|R(0)| and steady residual "
+                                                            "|R(u)|/|R(0)| (or its round-off floor) of a steady state")
     adaptive: bool = Field(True, description="adapt the step to the local error; else fixed steps of dt_initial")
     time_rtol: float = Field(1e-4, gt=0, lt=1, description="relative local error per step")
     time_atol: float = Field(1e-9, gt=0, description="absolute local error per step [m/s]")
@@ -94,13 +101,13 @@ class FipyTransient(Solver):
         march = March(system, law, p)
         recorder = Recorder(system, sorted(set(p.output_times)))
         x = system.rest(law) if q0 is None else system.initial(q0, law)  # from rest: the velocity stays zero
-        recorder.step(0.0, x, 0.0, march.steady_residual(x), 0)
         with ProgressBar(p.t_end, label="rheoflow t", enabled=None if p.progress else False) as bar:
             x, t, message, steady = march.run(x, recorder, bar)
-            finished = steady or t >= p.t_end * (1 - 1e-12)
+            stopped = steady and p.stop_at_steady
+            finished = stopped or t >= p.t_end * (1 - 1e-12)
             if finished:
                 # a run that ended early at a steady state ends the bar too, and says when
-                bar.update(p.t_end, note=f"steady at t = {t:.4g} s" if steady else message, force=True)
+                bar.update(p.t_end, note=f"steady at t = {t:.4g} s" if stopped else message, force=True)
         accepted = np.asarray(recorder.series["dt"][1:], float)
         n_steps = len(accepted)
         rec = Record(iterations=n_steps, linear_solves=march.stats["linear_solves"],
@@ -113,10 +120,15 @@ class FipyTransient(Solver):
             "rejected_steps_newton": march.stats["rejected_newton"],
             "dt_min": float(accepted.min()) if n_steps else math.nan,
             "dt_max": float(accepted.max()) if n_steps else math.nan,
-            "t_final": t, "steady_state_reached": bool(steady),
-            "convergence_criterion": "steady: relative residual |R|_2 / |R(u=0)|_2; residual_history "
-                                     "holds it after every accepted step",
+            "t_final": t, **_steady_attrs(march, steady),
+            "convergence_criterion": "converged: the march reached t_end, or stopped at a steady state "
+                                     f"({STEADY_CRITERION}); steady_state_reached answers the steady question; "
+                                     "residual_history holds |R|_2 / |R(u=0)|_2 after every accepted step",
             "linear_solver": march.linear.describe(), "message": message})
+        if finished and p.stop_at_steady and not steady:
+            result.warn(f"no steady state by t_end = {p.t_end:g} s (acceleration {march.final['acceleration']:.2e} "
+                        f"of the driving force, steady_rtol {p.steady_rtol:g}): the fields and diagnostics are "
+                        "the state at t_end, not the steady answer; raise solver.t_end to reach it")
         result.time = {k: np.asarray(v, float) for k, v in recorder.series.items()}
         result.units.update(recorder.units())
         result.snapshots = recorder.snapshots()
@@ -131,6 +143,34 @@ class FipyTransient(Solver):
         result.wall_time_s = time.perf_counter() - start
         return result
 
+    def resolve(self, problem: Problem, initial: np.ndarray, previous=None, fields=None) -> Result:
+        """The steady state of ``problem`` marched to from ``initial``, the steady state of a nearby
+        problem (another regularisation scale: :mod:`rheoflow.drivers.regularization_error`). It stops
+        at steady state whatever ``stop_at_steady`` says, keeps no snapshots, and is converged only if
+        it got there by ``t_end``. A law's extra fields restart from their equations (they are
+        quasi-static), so ``fields`` is not needed."""
+        params = self.params.model_copy(update={"stop_at_steady": True, "output_times": [], "progress": False})
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", IllPosedWarning)  # said once, by the run itself
+            result = type(self)(params).solve(problem, initial=initial)
+        if not result.attrs["steady_state_reached"]:
+            result.converged = False
+            result.attrs["message"] = f"no steady state: {result.attrs['message']}"
+        return result
+
+
+STEADY_CRITERION = ("acceleration |rho V du/dt|_2 / |R(u=0)|_2 <= steady_rtol, and residual |R|_2 / |R(u=0)|_2 <= "
+                    "steady_rtol or within its round-off floor")
+
+
+def _steady_attrs(march, steady: bool) -> dict:
+    """The steady question's answer (docs/transient.md, "Steady state"): reached or not, where the
+    final state stands on each part of the criterion."""
+    final = march.final
+    return {"steady_state_reached": bool(steady), "steady_criterion": STEADY_CRITERION,
+            "final_acceleration": final["acceleration"], "final_steady_residual": final["steady_residual"],
+            "final_residual_floor": final["residual_floor"]}
+
 
 def _ill_posed_fraction(problem, fields) -> float:
     if problem.dimension == 2 and "ill_posed" in fields:
@@ -142,10 +182,11 @@ class Recorder:
     """What a transient run keeps: one row of series per accepted step, snapshots at output times.
 
     The series are the scene's observables (:meth:`Problem.observe`, the definitions its steady
-    diagnostics use) plus the controller's own (``t``, ``dt``, ``steady_residual``,
-    ``newton_iterations``)."""
+    diagnostics use) plus the controller's own (``t``, ``dt``, ``steady_residual``, ``acceleration``,
+    ``residual_floor``, ``newton_iterations``)."""
 
-    CORE_UNITS = {"t": "s", "dt": "s", "steady_residual": "1", "newton_iterations": "1"}
+    CORE_UNITS = {"t": "s", "dt": "s", "steady_residual": "1", "acceleration": "1", "residual_floor": "1",
+                  "newton_iterations": "1"}
 
     def __init__(self, system, output_times):
         self.system = system
@@ -159,10 +200,11 @@ class Recorder:
         units = {**self.CORE_UNITS, **(dict(observed.units) if observed else {})}
         return {f"/time/{k}": units.get(k, "1") for k in self.series}
 
-    def step(self, t, x, dt, r_steady, newton_iterations):
+    def step(self, t, x, dt, r_steady, newton_iterations, acceleration, floor):
         observed = self.system.problem.observe(unknown_fields(self.system, x))
-        for key, value in (("t", t), ("dt", dt), ("steady_residual", r_steady),
-                           ("newton_iterations", newton_iterations), *observed.items()):
+        for key, value in (("t", t), ("dt", dt), ("steady_residual", r_steady), ("acceleration", acceleration),
+                           ("residual_floor", floor), ("newton_iterations", newton_iterations),
+                           *observed.items()):
             self.series.setdefault(key, []).append(float(value))
         while self.pending and self.pending[0] <= t * (1 + 1e-12):
             self.snapshot(self.pending.pop(0), x)
@@ -197,64 +239,141 @@ class March:
     def steady_residual(self, x) -> float:
         return float(np.linalg.norm(self.system.residual(x, self.law)) / self.ref)
 
+    def acceleration(self, x, a0, history, h) -> float:
+        """``|M du/dt|_2 / |R(0)|_2`` with the step's own BDF derivative ``(a0 u + b)/h``: the
+        acceleration relative to the driving force, from the change of ``u`` rather than from ``R(u)``,
+        so without ``R``'s round-off floor (docs/transient.md, "Steady state")."""
+        return float(np.linalg.norm(self.mass * (a0 * x + history) / h) / self.ref)
+
+    def floor(self, x) -> float:
+        """The relative residual round-off alone produces at ``x`` (:meth:`System.residual_floor`)."""
+        return float(self.system.residual_floor(x, self.law) / self.ref)
+
+    def is_steady(self, r_steady, r_rate, r_floor) -> bool:
+        """Steady state: the acceleration (from the change of ``u``) is at most ``steady_rtol`` of the
+        driving force, and so is the residual ``|R(u)|/|R(0)|``, or it lies within its round-off floor
+        (a moving plug, where the steady solver stops at that floor too). Both are needed: the residual
+        alone never passes where the floor lies above ``steady_rtol``, and the floor grows with ``|u|``,
+        so a run that blows up would sit under its own floor; its acceleration does not."""
+        return r_rate <= self.p.steady_rtol and r_steady <= max(self.p.steady_rtol, r_floor)
+
     def run(self, x, recorder, bar):
         """March from ``x`` at t = 0; returns the last state, its time, a message and whether steady."""
+        p = self.p
+        times, states, steps = [0.0], [x], []  # the last accepted states (newest last), their steps
+        t, dt = 0.0, p.dt_initial or 1e-6 * p.t_end
+        # at t = 0 the acceleration is R(x)/M itself, not a difference
+        measured = self.measure(x, self.steady_residual(x))
+        recorder.step(0.0, x, 0.0, measured[0], 0, *measured[1:])
+        steady = self.is_steady(*measured)
+        message = "steady state at t = 0" if steady and p.stop_at_steady else ""
+        while not (steady and p.stop_at_steady) and t < p.t_end * (1 - 1e-12):
+            message = self.cannot_go_on(len(steps), t, dt)
+            if message:
+                break
+            h, landing = self.step_size(t, dt, recorder.pending)
+            step = self.attempt(t, h, times, states, steps)
+            dt = self.next_step(h, dt, step, landing)
+            if step.x is None:  # rejected: retried at dt
+                continue
+            t += h
+            times, states, steps = (times + [t])[-3:], (states + [step.x])[-3:], steps + [h]
+            measured = self.measure(step.x, step.rate)
+            recorder.step(t, step.x, h, measured[0], step.iterations, *measured[1:])
+            steady = self.is_steady(*measured)
+            bar.update(t, note=f"dt {h:.2e} s, acceleration {measured[1]:.1e}")
+        self.final = dict(zip(("steady_residual", "acceleration", "residual_floor"), measured))
+        return states[-1], t, self.stop_message(message, steady, t, *measured), steady
+
+    def measure(self, x, rate) -> tuple[float, float, float]:
+        """``(steady residual, acceleration, residual floor)`` of the accepted state ``x``, all relative
+        to the driving force (:meth:`is_steady`)."""
+        return self.steady_residual(x), rate, self.floor(x)
+
+    def cannot_go_on(self, n_steps, t, dt) -> str:
+        """Why the march must stop before ``t_end`` (``max_steps``, a step too small to advance), or ''."""
+        p = self.p
+        if n_steps >= p.max_steps:
+            return f"stopped after max_steps = {p.max_steps} steps at t = {t:.6g} s"
+        if dt < 1e-14 * max(t, p.t_end):
+            return f"time step underflow at t = {t:.6g} s (dt = {dt:.3g} s)"
+        return ""
+
+    def step_size(self, t, dt, pending) -> tuple[float, bool]:
+        """The step to take from ``t``: ``dt``, capped by ``dt_max`` and clipped to land on the next output
+        time or ``t_end``; and whether it was clipped to land."""
+        p = self.p
+        dt_max = p.dt_max or p.t_end / 10
+        target = min([p.t_end] + pending)
+        h = min(dt, dt_max, target - t)
+        if target - t - h < 1e-9 * h:
+            h = target - t
+        return h, h < min(dt, dt_max)
+
+    def attempt(self, t, h, times, states, steps) -> "Attempt":
+        """One implicit step of size ``h`` from ``t`` (:class:`Attempt`)."""
         from .newton import solve_newton
 
-        p, law = self.p, self.law
-        times, states, steps = [0.0], [x], []  # the last accepted states (newest last), their steps
-        pending = recorder.pending
-        t, dt = 0.0, p.dt_initial or 1e-6 * p.t_end
-        dt_max = p.dt_max or p.t_end / 10
-        r_steady = self.steady_residual(x)
-        steady = p.stop_at_steady and r_steady <= p.steady_rtol
-        message = "steady state at t = 0" if steady else ""
-        while not steady and t < p.t_end * (1 - 1e-12):
-            if len(steps) >= p.max_steps:
-                message = f"stopped after max_steps = {p.max_steps} steps at t = {t:.6g} s"
-                break
-            if dt < 1e-14 * max(t, p.t_end):
-                message = f"time step underflow at t = {t:.6g} s (dt = {dt:.3g} s)"
-                break
-            target = min([p.t_end] + pending)
-            h = min(dt, dt_max, target - t)
-            if target - t - h < 1e-9 * h:
-                h = target - t
-            landing = h < min(dt, dt_max)
-            # backward Euler until BDF2 (and its error estimate, the predictor) has its history
-            k = max(1, min(self.order, len(states) - 1)) if p.adaptive else min(self.order, len(states))
-            a0, a1, a2 = ts.coefficients(k, h, steps[-1] if steps else None)
-            history = a1 * states[-1] + (a2 * states[-2] if k == 2 else 0.0)
-            estimate = p.adaptive and len(states) > k
-            guess = ts.predict(times[-(k + 1):], states[-(k + 1):], t + h) if estimate else states[-1]
-            step_op = ts.StepOperator(self.system, self.mass, a0, history, h)
-            x_new, rec = solve_newton(step_op, [law], guess, p.newton_rtol, p.newton_rtol,
-                                      p.newton_max_iterations, line_search=True, linear=self.linear)
-            self.stats["linear_solves"] += rec.linear_solves
-            if not rec.converged or not np.all(np.isfinite(x_new)):
-                self.stats["rejected_newton"] += 1
-                dt = 0.25 * h
-                continue
-            if estimate:
-                v = self.velocity
-                lte = ts.milne_factor(k, h, steps[::-1]) * (x_new[v] - guess[v])
-                err = ts.error_norm(lte, x_new[v], p.time_rtol, p.time_atol)
-                if err > 1.0:
-                    self.stats["rejected_error"] += 1
-                    dt = ts.next_step(h, err, k)
-                    continue
-                proposal = ts.next_step(h, err, k)
-                dt = max(proposal, dt) if landing else proposal  # a step clipped to land keeps the proposal
-            elif not p.adaptive:
-                dt = p.dt_initial or 1e-6 * p.t_end
-            t += h
-            times, states, steps = (times + [t])[-3:], (states + [x_new])[-3:], steps + [h]
-            r_steady = self.steady_residual(x_new)
-            recorder.step(t, x_new, h, r_steady, rec.iterations)
-            steady = p.stop_at_steady and r_steady <= p.steady_rtol
-            bar.update(t, note=f"dt {h:.2e} s, steady residual {r_steady:.1e}")
-        if steady and not message:
-            message = f"steady state (relative residual {r_steady:.2e} <= {p.steady_rtol:g}) at t = {t:.6g} s"
-        elif not message:
-            message = f"reached t_end = {p.t_end:g} s (steady residual {r_steady:.2e})"
-        return states[-1], t, message, steady
+        p = self.p
+        # backward Euler until BDF2 (and its error estimate, the predictor) has its history
+        k = max(1, min(self.order, len(states) - 1)) if p.adaptive else min(self.order, len(states))
+        a0, a1, a2 = ts.coefficients(k, h, steps[-1] if steps else None)
+        history = a1 * states[-1] + (a2 * states[-2] if k == 2 else 0.0)
+        estimate = p.adaptive and len(states) > k
+        guess = ts.predict(times[-(k + 1):], states[-(k + 1):], t + h) if estimate else states[-1]
+        step_op = ts.StepOperator(self.system, self.mass, a0, history, h)
+        x_new, rec = solve_newton(step_op, [self.law], guess, p.newton_rtol, p.newton_rtol,
+                                  p.newton_max_iterations, line_search=True, linear=self.linear)
+        self.stats["linear_solves"] += rec.linear_solves
+        if not rec.converged or not np.all(np.isfinite(x_new)):
+            self.stats["rejected_newton"] += 1
+            return Attempt(None, k, rec.iterations, newton_failed=True)
+        if not estimate:
+            return Attempt(x_new, k, rec.iterations, rate=self.acceleration(x_new, a0, history, h))
+        v = self.velocity
+        lte = ts.milne_factor(k, h, steps[::-1]) * (x_new[v] - guess[v])
+        err = ts.error_norm(lte, x_new[v], p.time_rtol, p.time_atol)
+        if err > 1.0:
+            self.stats["rejected_error"] += 1
+            return Attempt(None, k, rec.iterations, err=err)
+        return Attempt(x_new, k, rec.iterations, err=err, rate=self.acceleration(x_new, a0, history, h))
+
+    def next_step(self, h, dt, step: "Attempt", landing: bool) -> float:
+        """The next step after trying ``h`` (the proposal ``dt`` before it): a quarter after a Newton
+        failure, the controller's after an error estimate (a step clipped to land keeps the proposal),
+        ``dt_initial`` on fixed steps, else ``dt`` unchanged."""
+        p = self.p
+        if step.newton_failed:
+            return 0.25 * h
+        if step.err is not None:
+            proposal = ts.next_step(h, step.err, step.order)
+            return max(proposal, dt) if landing and step.x is not None else proposal
+        return dt if p.adaptive else (p.dt_initial or 1e-6 * p.t_end)
+
+    def stop_message(self, message, steady, t, r_steady, r_rate, r_floor) -> str:
+        """Why the march ended: a steady state (and at what residual), ``t_end`` (before or at a steady
+        state: the final fields are the state at ``t_end``), or the controller's own reason."""
+        p = self.p
+        at = f"acceleration {r_rate:.2e}, residual {r_steady:.2e} (floor {r_floor:.1e}), steady_rtol {p.steady_rtol:g}"
+        if message:
+            return message
+        if steady and p.stop_at_steady:
+            return f"steady state at t = {t:.6g} s ({at})"
+        if steady:
+            return f"reached t_end = {p.t_end:g} s, in steady state there ({at})"
+        return (f"reached t_end = {p.t_end:g} s before steady state ({at}): the fields are the "
+                "state at t_end, not the steady answer")
+
+
+@dataclass
+class Attempt:
+    """One tried step: the new state ``x`` (None where rejected), the BDF order, its Newton iterations,
+    the local error norm ``err`` (Milne's device; None where the step has no estimate: the first steps,
+    fixed steps; above 1: rejected), the acceleration of an accepted state, and whether Newton failed."""
+
+    x: np.ndarray | None
+    order: int
+    iterations: int
+    err: float | None = None
+    rate: float = math.nan
+    newton_failed: bool = False
