@@ -225,6 +225,13 @@ class Result:
         return [(k, str(label), str(hints.get(k, ""))) for k, label in rows.items()
                 if isinstance(self.diagnostics.get(k), (int, float, np.number))]
 
+    def undefined(self) -> dict[str, str]:
+        """The diagnostics and time series that do not exist in this answer (NaN there), each with why
+        (root attribute ``undefined``, written by ``drivers.finish``; docs/results.md, "Undefined values")."""
+        from .config import load_yaml_text  # the guarded loader: a result file may come from anywhere
+
+        return {str(k): str(v) for k, v in (load_yaml_text(str(self.attrs.get("undefined") or "{}")) or {}).items()}
+
     def summary(self) -> str:
         """The full text report ``rheoflow run`` prints (``repr`` is the short one)."""
         a, d = self.attrs, self.diagnostics
@@ -244,15 +251,19 @@ class Result:
             rows.append(("time", f"{a.get('steps')} steps ({a.get('rejected_steps_error', 0)} rejected), dt "
                                  f"{a.get('dt_min', float('nan')):.2e} .. {a.get('dt_max', float('nan')):.2e} s; "
                                  f"t = {a.get('t_final', float('nan')):.6g} s, {steady}"))
+        undefined = self.undefined()
         for key, label, hint in self.headline():
             unit = self.unit(f"/diagnostics/{key}")
-            rows.append((label, f"{d[key]:.6g} {'' if unit == '1' else unit}".rstrip() + (f"  {hint}" if hint else "")))
+            value = (f"undefined: {undefined[key]}" if key in undefined
+                     else f"{d[key]:.6g} {'' if unit == '1' else unit}".rstrip())
+            rows.append((label, value + (f"  {hint}" if hint else "")))
         for key, label, unit in (("l2_error", "L2 error vs exact", ""),  # the accuracy of any answer
                                  ("regularization_error", "regularisation error", "(estimated, relative)")):
             if key in d:
                 unknown = key == "regularization_error" and np.isnan(d[key])  # the warnings say why
                 rows.append((label, "not estimated (see the warnings)" if unknown else f"{d[key]:.6g} {unit}".rstrip()))
         rows += [("note", note) for note in (d.get("notes") or "").split("; ") if note]
+        rows += [("undefined", f"{key}: {why}") for key, why in undefined.items()]
         rows.append(("wall time", f"{self.wall_time_s:.3f} s"))
         width = max(len(label) for label, _ in rows)
         return "\n".join(f"{label:<{width}}  {text}" for label, text in rows)

@@ -99,12 +99,11 @@ def test_no_flux_at_the_base_has_no_stopping_height_and_no_layer_flows_below_mu_
     assert r.converged, r.attrs["message"]
     assert r.diagnostics["h_stop"] == 0.0 and r.diagnostics["branch"] == "flowing" and r.u[-1] > 0
     assert math.isnan(r.diagnostics["h_over_h_stop"]) and r.attrs["nan_means_undefined"] == "h_over_h_stop h_stop"
-    undefined = yaml.safe_load(r.attrs["undefined"])
-    assert list(undefined) == ["h_over_h_stop"] and "h_stop = 0" in undefined["h_over_h_stop"]
+    assert list(r.undefined()) == ["h_over_h_stop"] and "h_stop = 0" in r.undefined()["h_over_h_stop"]
     r = incline(theta=20.0, h=0.05, cells=100)  # tan(theta) < mu_s: stable at every depth
     assert r.converged and r.diagnostics["branch"] == "static" and np.all(r.u == 0)
     assert math.isnan(r.diagnostics["h_stop"]) and math.isnan(r.diagnostics["h_over_h_stop"])
-    assert "tan(theta) <= mu_s" in yaml.safe_load(r.attrs["undefined"])["h_stop"]
+    assert "tan(theta) <= mu_s" in r.undefined()["h_stop"]
 
 
 def test_the_no_flux_incline_runs_from_the_cli_with_exit_0_and_says_what_is_undefined(cli, tmp_path):
@@ -115,7 +114,9 @@ def test_the_no_flux_incline_runs_from_the_cli_with_exit_0_and_says_what_is_unde
     assert code == 0, stderr
     back = rheoflow.load(out)
     assert back.converged and math.isnan(back.diagnostics["h_over_h_stop"]) and back.diagnostics["h_stop"] == 0
-    assert "h_stop = 0" in yaml.safe_load(back.attrs["undefined"])["h_over_h_stop"]
+    assert list(back.undefined()) == ["h_over_h_stop"] and "h_stop = 0" in back.undefined()["h_over_h_stop"]
+    line = next(row for row in stdout.splitlines() if row.startswith("undefined "))  # the summary says it
+    assert line.split(None, 1)[1].startswith("h_over_h_stop: no finite, positive stopping height")
 
 
 def test_below_the_stopping_height_the_layer_is_static_and_above_it_flows():
