@@ -11,5 +11,6 @@ geometry:
 solver:
   backend: fipy_transient
   cells: 200
-  t_end: 1.0          # [s]
+  t_end: 1.0          # [s], about 6.7 viscous times: still 6e-7 of the force from steady
+  stop_at_steady: false  # the start-up is the answer: march to t_end (the message says it is not steady)
   output_times: [0.003, 0.015, 0.03, 0.075, 0.15]
