@@ -124,11 +124,11 @@ def test_auto_sequencing_only_where_it_was_measured_to_pay():
 
 
 def test_the_estimate_re_solves_on_the_system_of_the_solve(monkeypatch):
-    from rheoflow.solvers import fipy_steady
+    from rheoflow.solvers import build as building, fipy_steady
 
     built = []
-    build = fipy_steady.build_system
-    monkeypatch.setattr(fipy_steady, "build_system", lambda problem: built.append(problem.shape) or build(problem))
+    build = building.build_system
+    monkeypatch.setattr(building, "build_system", lambda problem: built.append(problem.shape) or build(problem))
     reused = rheoflow.run(_heap([16, 16], sequencing=False))
     assert reused.diagnostics["regularization_error_levels"] >= 1
     assert built == [(8, 16)]  # one build: the re-solves at eps/10, ... use the solve's own system

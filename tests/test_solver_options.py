@@ -31,8 +31,13 @@ REFUSED = [  # (config, what the one line names)
     (config({"strategy": "picard", "linearization": "primal_dual"}), ["solver.linearization", "solver.strategy: picard"]),
     (config({"strategy": "picard", "line_search": False}), ["solver.line_search", "solver.strategy: picard"]),
     (config({"strategy": "picard", "sequencing": True}), ["solver.sequencing", "solver.strategy: picard"]),
-    (config({"discretization": "p1_dual"}), ["solver.discretization: p1_dual", "rheology.regularization.kind"]),
-    (config({"discretization": "p1_dual"}, EXACT), ["solver.discretization: p1_dual", "inclined_plane is 1-D"]),
+    (config({"discretization": "p1_dual", "strategy": "picard", "cells": [16, 20]}, geometry=HEAP),
+     ["solver.discretization: p1_dual", "picard"]),
+    (config({"discretization": "p1_dual", "linearization": "primal_dual", "cells": [16, 20]}, geometry=HEAP),
+     ["solver.linearization: primal_dual", "solver.discretization: p1_dual"]),
+    (config({"discretization": "p1_dual", "sequencing": True, "cells": [16, 20]}, geometry=HEAP),
+     ["solver.sequencing: true", "solver.discretization: p1_dual"]),
+    (config({"discretization": "p1_dual"}), ["solver.discretization: p1_dual", "inclined_plane is 1-D"]),
     (config({"linearization": "primal_dual"}, model="newtonian"), ["solver.linearization: primal_dual", "yield"]),
     (config({"linear_solver": "banded", "cells": [16, 20]}, geometry=HEAP), ["solver.linear_solver: banded",
                                                                              "heap is 2-D"]),
@@ -76,6 +81,52 @@ def test_every_route_records_its_strategy_and_discretization():
     for discretization in ("fv", "p1_dual"):
         heap = rheoflow.run(config({"cells": [16, 20], "discretization": discretization}, EXACT, HEAP))
         assert heap.converged and heap.attrs["discretization"] == discretization
+    transient = rheoflow.run(config({"backend": "fipy_transient", "cells": 20, "t_end": 0.01}))
+    assert transient.attrs["discretization"] == "fv"
+    closed_form = rheoflow.run("configs/simple_shear/rheometer_rate.yaml")
+    assert closed_form.attrs["discretization"].startswith("none")
+
+
+def test_the_regularised_route_runs_on_either_discretisation_and_its_eps_limit_is_that_discretisations_exact_answer():
+    """On one discretisation the exact solve and the vanishing-regularisation limit are one answer; across
+    the two they differ by the discretisation error (3 % at this grid). The regularisation-error estimate
+    of P1 is its distance to the exact P1 answer."""
+    down = {"continuation": [1e-1, 1e-3, 1e-5, 1e-7], "rtol": 1e-10}
+    for d in ("fv", "p1_dual"):
+        exact = heap_exact(d, 1e-10)
+        limit = rheoflow.run(config({"cells": [36, 40], "discretization": d, "regularization_error": False, **down},
+                                    {"scale": 1e-9}, HEAP))
+        shipped = rheoflow.run(config({"cells": [36, 40], "discretization": d}, {"scale": 1e-5}, HEAP))
+        assert limit.converged and limit.attrs["discretization"] == d and limit.attrs["strategy"] == "newton"
+        q_exact = exact.diagnostics["Q_star"]
+        assert limit.diagnostics["Q_star"] == pytest.approx(q_exact, rel=1e-5), d
+        true = abs(shipped.diagnostics["Q_star"] / q_exact - 1)
+        assert 1 / 3 < shipped.diagnostics["regularization_error"] / true < 3, (d, true)
+    fv, p1 = (heap_exact(d, 1e-10).diagnostics["Q_star"] for d in ("fv", "p1_dual"))
+    assert abs(fv / p1 - 1) > 1e-2
+
+
+def test_p1_refuses_a_law_with_fields_of_its_own_in_one_line(cli, tmp_path):
+    code, _, err = cli("run", "--set", "geometry.kind=heap", "--set", "geometry.depth=0.02",
+                       "--set", "rheology.model=nonlocal_fluidity", "--set", "solver.cells=[16, 20]",
+                       "--set", "solver.discretization=p1_dual", "-o", tmp_path / "n.h5")
+    assert code == 2 and "p1_dual" in err and "fields of its own" in err and not (tmp_path / "n.h5").exists()
+
+
+@pytest.mark.parametrize("discretization, order", [("fv", 1.9), ("p1_dual", 1.1)])
+def test_observed_order_of_each_discretisation_on_the_newtonian_heap(discretization, order):
+    """Q of a Newtonian heap on three grids: FV converges at second order (measured 2.00); P1 at first
+    order (1.31, 1.18), as it drops the lateral shear of the half-cell strip between its top nodes and
+    the free surface (docs/numerics.md, 'Observed orders'). Both towards the same limit."""
+    import math
+
+    q = [rheoflow.run({"rheology": {"model": "newtonian"}, "geometry": HEAP,
+                       "solver": {"cells": list(c), "discretization": discretization, "rtol": 1e-11}}
+                      ).diagnostics["flow_rate"] for c in ((16, 20), (32, 40), (64, 80))]
+    d1, d2 = q[0] - q[1], q[1] - q[2]
+    observed = math.log2(d1 / d2)
+    assert order < observed < (2.1 if discretization == "fv" else 1.6), (q, observed)
+    assert abs(q[2] / 0.13781 - 1) < (2e-3 if discretization == "fv" else 1.5e-2)
 
 
 def heap_exact(discretization, rtol, cells=(36, 40), **solver):

@@ -51,6 +51,7 @@ class Analytic(Driver):
         result = Result(mesh={a.name: a.centres for a in problem.axes}, fields=fields, converged=True,
                         iterations=0, residual_history=np.array([]), units=field_units(problem),
                         attrs={"solver": "analytic", "configured_solver": solver.name, "method": answer.method,
+                               "discretization": "none (closed form, no mesh)",
                                "linear_solves": 0, "regularization": "none (exact)",
                                "regularization_kind": "none", "message": "exact answer, no mesh solve",
                                **answer.notes})

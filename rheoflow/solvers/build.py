@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+from .dual_system import DualSystem
+
 COLLECT_FROM = 10000  # cells from which the system's build ends with a garbage collection (build_system)
 MMAP_FROM = 100000  # cells from which large blocks are mapped and unmapped, not kept by malloc (build_system)
 MMAP_THRESHOLD = 16 << 20  # bytes; heap 1000 x 1000 (with cvxopt / without): 24.0 s, 1704 MiB / 36.9 s, 1750 MiB
@@ -52,3 +54,11 @@ def _map_large_blocks() -> None:
         ctypes.CDLL("libc.so.6").mallopt(-3, MMAP_THRESHOLD)  # M_MMAP_THRESHOLD (glibc's malloc.h)
     except (OSError, AttributeError):  # not glibc: its own allocator stands
         pass
+
+
+def discrete_system(problem, discretization):
+    """The discrete system of ``problem`` on ``discretization`` (``solver.discretization``): the FV
+    :class:`~rheoflow.solvers.system.System`, or the P1 :class:`~rheoflow.solvers.dual_system.DualSystem`
+    beside it (whose result fields use the FV grid's cell geometry)."""
+    system = build_system(problem)
+    return DualSystem(system) if discretization == "p1_dual" else system

@@ -29,7 +29,7 @@ from ..problem import Problem
 from ..result import Result
 from ..schema import Int, StrictModel
 from .base import Cells, CellsField, LinearSolverField, ThreadsField, Solver, linear_solver
-from .build import build_system
+from .build import build_system, discrete_system
 from .elimination import FROM as ELIMINATION_FROM
 from .routes import SEQUENCING_FROM, NewtonRoute, PicardRoute, tangent_predictor
 
@@ -60,8 +60,8 @@ class FipyParams(StrictModel):
     discretization: Literal["fv", "p1_dual"] = Field(
         "fv", description="the discrete problem: fv = cell-centred finite volumes on the FiPy grid (every "
                           "route); p1_dual = P1 elements on the dual triangulation of a 2-D grid's cell "
-                          "centres (the exact yield-stress solve, rheology.regularization.kind: none); "
-                          "recorded in every result, never switched by the run (docs/numerics.md)")
+                          "centres (Newton, regularised or exact, single-field laws); recorded in every "
+                          "result, never switched by the run (docs/numerics.md, 'Routes and options')")
     elimination: bool | Literal["auto"] = Field(
         "auto", description="nonlinear elimination (rheoflow.solvers.elimination): local Newton steps on the "
                             "residual's support before each global step (true/false); auto = on for the "
@@ -154,12 +154,13 @@ class FipySteady(Solver):
 
         start = time.perf_counter()
         reused = self._reused(problem)
-        system, linear = reused if reused else (build_system(problem), linear_solver(self.params.linear_solver))
+        system, linear = reused if reused else (discrete_system(problem, self.params.discretization),
+                                                linear_solver(self.params.linear_solver))
         q0 = system.momentum.from_velocity(to_fipy_order(np.asarray(initial, float)))
         x = tangent_predictor(system, linear, system.initial(q0, problem.rheology), previous, problem.rheology)
         rec = Record(linear_solves=1, converged=True)
         result = build_result(system, x, rec, {"solver": self.name, "strategy": "tangent prediction in eps",
-                                               "discretization": "fv",
+                                               "discretization": self.params.discretization,
                                                "linear_solver": linear.describe(),
                                                "message": "first-order prediction in eps (one linear solve)"})
         result.wall_time_s = time.perf_counter() - start
@@ -194,10 +195,10 @@ class FipySteady(Solver):
         start = time.perf_counter()
         reused = self._reused(problem) if reuse else None
         self._kept = None
-        system = reused[0] if reused else build_system(problem)
         law = problem.rheology
         if law.regularization.kind == "none" and law.needs_regularization:  # a yield-stress law, solved exactly
-            return self._solve_exact(problem, system, initial, start)
+            return self._solve_exact(problem, build_system(problem), initial, start)
+        system = reused[0] if reused else discrete_system(problem, p.discretization)
         levels, scales = continuation_levels(law, problem.material.shear_rate_scale, p.continuation)
         x0, warm = _start(system, law, initial, fields)
         route = (NewtonRoute(problem, system, p, reused and reused[1]) if p.strategy == "newton"
@@ -209,7 +210,7 @@ class FipySteady(Solver):
         settings = route.settings(system, grids, rec)  # after the solve: an automatic choice names what it used
         self._kept = route.kept
         result = build_result(system, x, rec, {
-            "solver": self.name, "strategy": p.strategy, "discretization": "fv", "rtol": p.rtol,
+            "solver": self.name, "strategy": p.strategy, "discretization": p.discretization, "rtol": p.rtol,
             "level_rtol": p.level_rtol,
             "convergence_criterion": "relative residual |R|_2 / |R(u=0)|_2", **settings,
             "continuation_scales": np.asarray(scales, float), "residual_floor": rec.floor,

@@ -113,7 +113,8 @@ class FipyTransient(Solver):
         rec = Record(iterations=n_steps, linear_solves=march.stats["linear_solves"],
                      history=list(recorder.series["steady_residual"]), converged=bool(finished), message=message)
         result = build_result(system, x, rec, {
-            "solver": self.name, "transient": True, "scheme": p.scheme, "adaptive": p.adaptive,
+            "solver": self.name, "transient": True, "discretization": "fv", "scheme": p.scheme,
+            "adaptive": p.adaptive,
             "time_rtol": p.time_rtol, "time_atol": p.time_atol, "steady_rtol": p.steady_rtol,
             "newton_rtol": p.newton_rtol, "steps": n_steps,
             "rejected_steps_error": march.stats["rejected_error"],

@@ -64,13 +64,7 @@ def check(params, yield_stress: bool, kind: str, dims: int, scene: str) -> None:
             raise ConfigError(f"solver.{key}: {show_value(value)} is not used with {WHY[which]}; remove it "
                               f"(--set solver.{key}={_default(fields[key].default)})")
     if params.discretization == "p1_dual":
-        if which != "exact":
-            raise ConfigError(f"solver.discretization: p1_dual discretises the exact yield-stress problem only "
-                              f"(rheology.regularization.kind: none); with regularization kind "
-                              f"{kind if yield_stress else 'none (a law without yield stress)'} use fv")
-        if dims != 2:
-            raise ConfigError(f"solver.discretization: p1_dual triangulates 2-D grids; geometry.kind: {scene} "
-                              f"is {dims}-D here: use fv")
+        _check_p1(params, which, dims, scene)
     if params.linearization == "primal_dual" and not yield_stress:
         raise ConfigError("solver.linearization: primal_dual needs a yield-stress law (the yield stress is its "
                           "dual face variable); this law has none: use auto or primal")
@@ -82,3 +76,24 @@ def check(params, yield_stress: bool, kind: str, dims: int, scene: str) -> None:
 def _default(value) -> str:
     """A default as ``--set`` writes it."""
     return "null" if value is None else str(value).lower() if isinstance(value, bool) else str(value)
+
+
+P1_LACKS = {"linearization": "primal_dual", "sequencing": True, "elimination": True}
+"""Options of the FV Newton that the P1 problem has not (yet): the primal-dual face variable, grid
+sequencing (which needs its carried dual variable: the primal Newton lost the heap 288 x 320 sequenced on
+its 36 x 80 grid) and nonlinear elimination are built on the FV faces."""
+
+
+def _check_p1(params, which, dims, scene) -> None:
+    """``solver.discretization: p1_dual``: a 2-D grid, the Newton or the exact route, none of the FV-only
+    options of :data:`P1_LACKS` (on the exact route the route's own check has refused them already)."""
+    if dims != 2:
+        raise ConfigError(f"solver.discretization: p1_dual triangulates 2-D grids; geometry.kind: {scene} "
+                          f"is {dims}-D here: use fv")
+    if which == "picard":
+        raise ConfigError("solver.discretization: p1_dual has no solver.strategy: picard (FiPy's DiffusionTerm "
+                          "is the FV one); use strategy: newton or discretization: fv")
+    for key, value in P1_LACKS.items():
+        if getattr(params, key) == value:
+            raise ConfigError(f"solver.{key}: {_default(value)} is built on the FV faces and not for "
+                              f"solver.discretization: p1_dual; remove it or use discretization: fv")

@@ -81,7 +81,8 @@ def field_units(problem) -> dict:
 
 
 def build_result(system, x, rec, attrs: dict) -> Result:
-    """The :class:`Result` of a solve: mesh, cell fields, convergence record, settings in ``attrs``."""
+    """The :class:`Result` of a solve: mesh, the cell fields of the discretisation's ``system``
+    (``system.fields(x)``), convergence record, settings in ``attrs``."""
     problem = system.problem
     law = problem.rheology
     reg = law.regularization
@@ -92,6 +93,6 @@ def build_result(system, x, rec, attrs: dict) -> Result:
                  system.momentum.cell_pressure) > 0) else "shear rate > 0 (no yield stress)", **attrs}
     if not rec.converged and "message" not in attrs:
         attrs["message"] = rec.message
-    return Result(mesh={a.name: a.centres for a in problem.axes}, fields=system_fields(system, x),
+    return Result(mesh={a.name: a.centres for a in problem.axes}, fields=system.fields(x),
                   converged=rec.converged, iterations=rec.iterations,
                   residual_history=np.asarray(rec.history, float), attrs=attrs, units=field_units(problem))

@@ -27,6 +27,7 @@ import scipy.sparse as sp
 from ..problem import FieldSpec, Problem
 from .linear import same_pattern
 from .operators import Discretization
+from .results import system_fields
 
 FALL = 1e-3  # the largest relative fall of a positive field in one Newton step (System.advance)
 
@@ -204,6 +205,10 @@ class System:
             return self.momentum.residual_floor(x, law)
         state = self.split(x)
         return self.momentum.residual_floor(state["u"], law, self.face_fields(state))
+
+    def fields(self, x) -> dict:
+        """Every cell field of the solved unknowns ``x`` (:func:`~rheoflow.solvers.results.system_fields`)."""
+        return system_fields(self, x)
 
     def reference_norm(self, law) -> float:
         """|R(0)|_2 of the momentum rows: the driving forces, the scale of every relative residual.
