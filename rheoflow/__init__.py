@@ -8,7 +8,7 @@
 
 Kept light on import (the CLI's ``--help`` must be instant): the heavy modules load on first use. The
 functions here are the public API; their implementations live in :mod:`rheoflow.api` and
-:mod:`rheoflow.interop`.
+:mod:`rheoflow.interop` and :mod:`rheoflow.study.results`.
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 if TYPE_CHECKING:  # pragma: no cover
     from .config import RunConfig
-    from .interop import StudyResults
+    from .study.results import StudyResults
     from .result import Result
 
 __all__ = ["run", "load", "load_study", "validate", "Result", "StudyResults", "__version__"]
@@ -110,7 +110,7 @@ def load_study(folder: str | os.PathLike) -> StudyResults:
         Not a study folder, or an incomplete one; :class:`~rheoflow.errors.MissingExtraError` when
         pandas or xarray is missing.
     """
-    from .interop import load_study as _load_study
+    from .study.results import load_study as _load_study
 
     return _load_study(folder)
 
@@ -147,7 +147,7 @@ def __getattr__(name):
 
         return Result
     if name == "StudyResults":
-        from .interop import StudyResults
+        from .study.results import StudyResults
 
         return StudyResults
     if name == "__version__":

@@ -136,24 +136,10 @@ def _clip(line: str, limit: int = 1000) -> str:
 
 # -- config files ----------------------------------------------------------------------------------
 
-def file_kind(data: dict) -> str | None:
-    """``"study"`` or ``"run"`` for a mapping with only one kind's own keys, else None."""
-    from .config import RunSchema
-    from .study.schema import StudySchema
-
-    keys = set(data)
-    run_only = set(RunSchema.model_fields) - set(StudySchema.model_fields)
-    study_only = set(StudySchema.model_fields) - set(RunSchema.model_fields) - {"name", "description"}
-    if keys & study_only and not keys & run_only:
-        return "study"
-    if keys & run_only and not keys & study_only:
-        return "run"
-    return None
-
-
 def _refuse_study_file(path) -> None:
     from .config import read_yaml
     from .errors import ConfigError
+    from .study.schema import file_kind
 
     if file_kind(read_yaml(path)) == "study":
         raise ConfigError(f"{path} is a study file: use rheoflow study {path}")

@@ -62,7 +62,7 @@ def _study_head(study) -> list[str]:
 
 
 def _study_columns(study) -> list[str]:
-    from .interop import SUMMARY_COLUMNS
+    from .study.summary import SUMMARY_COLUMNS
 
     named = _headline_keys(study)
     diag = [c for c in study.table.columns if c in named]

@@ -118,11 +118,13 @@ def test_a_run_config_given_to_study_says_so(cli, tmp_path, monkeypatch):
 
 
 def test_file_kind():
-    assert cli_module.file_kind({"base": {}, "sweep": {}}) == "study"
-    assert cli_module.file_kind({"name": "x", "plots": []}) == "study"
-    assert cli_module.file_kind({"geometry": {}, "output": {}}) == "run"
-    assert cli_module.file_kind({"geometry": {}, "sweep": {}}) is None  # a mix: the schema reports it
-    assert cli_module.file_kind({"output": "x"}) is None and cli_module.file_kind({}) is None
+    from rheoflow.study.schema import file_kind
+
+    assert file_kind({"base": {}, "sweep": {}}) == "study"
+    assert file_kind({"name": "x", "plots": []}) == "study"
+    assert file_kind({"geometry": {}, "output": {}}) == "run"
+    assert file_kind({"geometry": {}, "sweep": {}}) is None  # a mix: the schema reports it
+    assert file_kind({"output": "x"}) is None and file_kind({}) is None
 
 
 def test_a_misspelled_study_key_is_still_reported_by_the_study_schema(cli, tmp_path):

@@ -34,6 +34,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .operators import Discretization
+from .primal_dual import PrimalDual
 
 FROM = 40_000  # cells: below, a global step (banded LU) costs as little as the local ones
 SHARE = 0.99  # of |R|^2 the selected cells carry
@@ -46,7 +47,7 @@ GOAL = 0.1  # local steps stop once the residual is below this fraction of its v
 class Patch:
     """The operators of a :class:`~rheoflow.solvers.operators.Discretization` restricted to the faces
     ``faces``, the rows ``rows`` and the unknowns ``cols`` (index arrays into the grid's faces and
-    cells): what :class:`~rheoflow.solvers.newton.PrimalDual` and the residual read of a
+    cells): what :class:`~rheoflow.solvers.primal_dual.PrimalDual` and the residual read of a
     discretisation, whose own methods compute on them."""
 
     has_robin = False
@@ -75,8 +76,6 @@ class LocalElimination:
 
     @staticmethod
     def applies(system, linearization) -> bool:
-        from .newton import PrimalDual
-
         disc = getattr(system, "momentum", None)
         return (isinstance(linearization, PrimalDual) and not getattr(system, "coupled", False)
                 and disc is not None and disc.n_cells >= FROM and not disc.has_robin
@@ -127,8 +126,6 @@ class LocalElimination:
         returns the new ``x`` and leaves ``newton.R``, ``newton.J`` at it (unchanged if no step was
         taken)."""
         import scipy.sparse.linalg as spla
-
-        from .newton import PrimalDual
 
         S = self.select(newton.R) if self.linearization.w is not None else None
         if S is None:

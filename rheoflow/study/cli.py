@@ -27,11 +27,11 @@ def main(args) -> int:
     from pathlib import Path
 
     from ..atomic import check_output_folder
-    from ..cli import file_kind
     from ..config import read_yaml
     from ..errors import ConfigError
     from . import summary
     from .runner import SUMMARY, load_study, main_line, run_study
+    from .schema import file_kind
 
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers {args.workers}: need at least 1")

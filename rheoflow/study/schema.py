@@ -26,7 +26,7 @@ from typing import Any
 
 from pydantic import Field, field_validator, model_validator
 
-from ..config import show_key, show_value
+from ..config import RunSchema, show_key, show_value
 from ..schema import Int, StrictModel
 
 
@@ -111,3 +111,16 @@ class StudySchema(StrictModel):
     plots: list[Plot] = Field(default_factory=list)
     executor: Executor = Executor()
     output: str | None = Field(None, description="output folder (default: the study name)")
+
+
+def file_kind(data: dict) -> str | None:
+    """``"study"`` or ``"run"`` for a mapping with only one kind's own keys, else None: ``rheoflow run``
+    and ``rheoflow study`` refuse the other kind's file with this (one line, exit 2)."""
+    keys = set(data)
+    run_only = set(RunSchema.model_fields) - set(StudySchema.model_fields)
+    study_only = set(StudySchema.model_fields) - set(RunSchema.model_fields) - {"name", "description"}
+    if keys & study_only and not keys & run_only:
+        return "study"
+    if keys & run_only and not keys & study_only:
+        return "run"
+    return None

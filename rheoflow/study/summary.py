@@ -18,6 +18,9 @@ from ..atomic import atomic_write
 
 FIXED_HEAD = ["case", "hash", "status", "reused"]
 FIXED_TAIL = ["converged", "iterations", "linear_solves", "residual", "wall_time_s", "file", "error"]
+SUMMARY_COLUMNS = ("status", "converged", "iterations", "residual", "wall_time_s")
+"""The columns a study read back shows of every case (its reprs) and stacks beside the results
+(:mod:`rheoflow.study.results`)."""
 
 
 def columns(rows: list[dict], swept: list[str]) -> list[str]:
