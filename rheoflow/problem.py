@@ -9,8 +9,9 @@ with a known pressure ``P`` (hydrostatic or uniform), a driving force ``f`` [N/m
 on each side. In cylindrical coordinates (azimuthal velocity ``u(r, z)`` about the axis, docs/physics.md
 section 11) the same equation is solved for ``omega = u/r`` with the weight ``r^3`` on the flux and
 ``|gd| = r |grad omega|``. A law may add unknown fields of its own (the fluidity of a nonlocal law),
-each with its boundary conditions and its equation (:meth:`rheoflow.rheology.base.Rheology.extra_fields`);
-the solver assembles the coupled residual and its block Jacobian.
+each with its boundary conditions and its equation, declared solver-free
+(:meth:`rheoflow.rheology.base.Rheology.extra_fields`, :mod:`rheoflow.rheology.fields`); the solver
+discretises them and assembles the coupled residual and its block Jacobian.
 
 Nothing here imports FiPy: a solver builds its mesh from the axes.
 """
@@ -204,8 +205,9 @@ class Problem:
 
     @cached_property
     def equations(self) -> tuple:
-        """The equations of the fields the law adds (:class:`rheoflow.solvers.system.FieldEquation`),
-        made once per problem."""
+        """The fields the law adds, each declared with its equation (:meth:`Rheology.extra_fields`:
+        solver-free declarations, :mod:`rheoflow.rheology.fields`, that the solvers discretise), made
+        once per problem."""
         return tuple(self.rheology.extra_fields(self))
 
     @property

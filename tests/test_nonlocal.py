@@ -83,12 +83,14 @@ def test_the_numerical_stopping_height_is_the_closed_form_for_a_zero_base_fluidi
                        "geometry": {"kind": "inclined_plane", "theta_deg": theta}, "solver": {"cells": 200}})
     scene = cfg.geometry.cls(cfg.geometry.params, cfg.material)
     law = cfg.build_rheology()
-    h_stop = scene.stopping_height(law, (200,))
+    solver = cfg.solver.cls(cfg.solver.params)  # the stability analysis is on the solver's discretisation
+    h_stop = scene.stopping_height(law, (200,), solver)
     closed = math.pi / 2 * A * D / math.sqrt(math.tan(math.radians(theta)) - MU_S)
     assert h_stop == pytest.approx(closed, rel=2e-5)  # the eigenvalue's O(1/n^2) discretisation error
     # the growth rate changes sign there, and tends to mu - mu_s for a deep layer
-    assert scene.growth_rate(law, (200,), 0.99 * h_stop) < 0 < scene.growth_rate(law, (200,), 1.01 * h_stop)
-    assert scene.growth_rate(law, (200,), 1e3 * h_stop) == pytest.approx(math.tan(math.radians(theta)) - MU_S,
+    assert scene.growth_rate(law, (200,), 0.99 * h_stop, solver) < 0 < scene.growth_rate(law, (200,), 1.01 * h_stop,
+                                                                                           solver)
+    assert scene.growth_rate(law, (200,), 1e3 * h_stop, solver) == pytest.approx(math.tan(math.radians(theta)) - MU_S,
                                                                            rel=1e-5)
 
 

@@ -1,6 +1,6 @@
 """Answers that need no mesh solve: a scene's declared exact path (e.g. homogeneous plane shear).
 
-The geometry's ``analytic(rheology, cells)`` returns an :class:`AnalyticAnswer` (or None where it has no
+The geometry's ``analytic(rheology, cells, solver)`` (:meth:`Geometry.analytic`) returns an :class:`AnalyticAnswer` (or None where it has no
 exact answer for that law: then one solve answers it); the driver records it
 as such: root attributes ``solver = "analytic"``, ``linear_solves = 0``, ``iterations = 0``, and the
 method in ``method``. The cell fields go through the same builder as every solver's.
@@ -40,7 +40,7 @@ class Analytic(Driver):
         from .base import SingleSolve
 
         start = time.perf_counter()
-        answer = geometry.analytic(rheology, cells)
+        answer = geometry.analytic(rheology, cells, solver)
         if answer is None:
             return SingleSolve().run(geometry, solver, rheology, cells)
         problem = answer.problem
@@ -54,6 +54,6 @@ class Analytic(Driver):
                                "linear_solves": 0, "regularization": "none (exact)",
                                "regularization_kind": "none", "message": "exact answer, no mesh solve",
                                **answer.notes})
-        result = finish(geometry, problem, result, extra=answer.diagnostics)
+        result = finish(geometry, problem, result, extra=answer.diagnostics, solver=solver, estimate=False)
         result.wall_time_s = time.perf_counter() - start
         return result

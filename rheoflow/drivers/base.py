@@ -38,33 +38,26 @@ def observed(geometry, problem):
     return dataclasses.replace(problem, observables=geometry.observing(problem))
 
 
-def finish(geometry, problem, result, tally=None, extra=None, solver=None):
+def finish(geometry, problem, result, tally=None, extra=None, solver=None, estimate=True):
     """Observables on the solved domain, the estimate of their regularisation error (given the
-    ``solver`` that produced ``result``; :mod:`.regularization_error`), then the full domain (fields and
-    snapshots alike), the problem's notes, the diagnostics, and the units of everything added, keyed by
-    dataset path."""
-    from .regularization_error import estimate, warning_text
+    ``solver`` that produced ``result``, unless ``estimate`` is False: an exact answer;
+    :mod:`.regularization_error`), the scene's analysis on the solver's discretisation
+    (:meth:`Geometry.analysis`), then the full domain (fields and snapshots alike), the problem's notes,
+    the diagnostics, and the units of everything added, keyed by dataset path."""
+    from . import regularization_error
 
     unknowns = {name: result.fields[name] for name in (spec.name for spec in problem.fields)
                 if name in result.fields}
     observables = geometry.observables(problem, unknowns)
-    accuracy = estimate(geometry, solver, problem, result, observables) if solver is not None else {}
-    if "regularization_error_wall_time_s" in accuracy:  # a timing: a root attribute, not a diagnostic
-        result.attrs["regularization_error_wall_time_s"] = accuracy.pop("regularization_error_wall_time_s")
-    if tally is not None and accuracy:
-        tally.linear_solves += accuracy["regularization_error_linear_solves"]
-    result.mesh, result.fields = geometry.full_domain(problem, result.mesh, result.fields)
-    result.faces = faces_of(problem, result.mesh)
-    if result.snapshots:
-        snaps = {k: v for k, v in result.snapshots.items() if k != "t"}
-        _, snaps = geometry.full_domain(problem, dict(result.mesh), snaps, leading=1)
-        result.snapshots = {"t": result.snapshots["t"], **snaps}
+    accuracy = _accuracy(geometry, solver, problem, result, observables, tally) if estimate else {}
+    analysis = geometry.analysis(problem, solver) if solver is not None else {}
+    _full_domain(geometry, problem, result)
     result.attrs.update(problem.notes)
     if geometry.undefined_observables:
         result.attrs["nan_means_undefined"] = " ".join(sorted(geometry.undefined_observables))
     if tally is not None:
         result.attrs.update(tally.attrs())
-    result.diagnostics = {**observables, **accuracy}  # what the geometry's diagnostics may build on
+    result.diagnostics = {**observables, **accuracy, **analysis}  # what the geometry's diagnostics may build on
     diagnostics, profiles = geometry.diagnostics(problem, result)
     result.diagnostics.update({**diagnostics, **(extra or {})})
     result.profiles = profiles
@@ -74,10 +67,35 @@ def finish(geometry, problem, result, tally=None, extra=None, solver=None):
         result.units["/diagnostics/regularization_error_extrapolated"] = geometry.observable_units.get(
             accuracy["regularization_error_observable"], "1")
     _record_headline(geometry, result)
-    message = warning_text(problem, accuracy)
+    message = regularization_error.warning_text(problem, accuracy)
     if message:
         result.warn(message)
     return refuse_non_finite(result)
+
+
+def _accuracy(geometry, solver, problem, result, observables, tally) -> dict:
+    """The regularisation-error diagnostics of ``result`` (:func:`.regularization_error.estimate`; none
+    without a ``solver``); its wall time goes to the root attributes, its linear solves to ``tally``."""
+    from . import regularization_error
+
+    if solver is None:
+        return {}
+    accuracy = regularization_error.estimate(geometry, solver, problem, result, observables)
+    if "regularization_error_wall_time_s" in accuracy:  # a timing: a root attribute, not a diagnostic
+        result.attrs["regularization_error_wall_time_s"] = accuracy.pop("regularization_error_wall_time_s")
+    if tally is not None and accuracy:
+        tally.linear_solves += accuracy["regularization_error_linear_solves"]
+    return accuracy
+
+
+def _full_domain(geometry, problem, result) -> None:
+    """The scene's whole domain in ``result``: mesh, fields, faces and snapshots (:meth:`Geometry.full_domain`)."""
+    result.mesh, result.fields = geometry.full_domain(problem, result.mesh, result.fields)
+    result.faces = faces_of(problem, result.mesh)
+    if result.snapshots:
+        snaps = {k: v for k, v in result.snapshots.items() if k != "t"}
+        _, snaps = geometry.full_domain(problem, dict(result.mesh), snaps, leading=1)
+        result.snapshots = {"t": result.snapshots["t"], **snaps}
 
 
 def _record_headline(geometry, result) -> None:

@@ -8,9 +8,9 @@ yielded depth (at least ``DEEPEN`` times) and solved again, warm-started from th
 mapped in depth below the free surface. A law without a yield stress never forms a static zone: it
 needs an explicit depth.
 
-A geometry driven this way provides ``problem_at(rheology, cells, theta_deg, depth)``,
-``fixed_depth`` (the configured depth, or None for automatic) and ``initial_depth``; its last axis
-runs from the base (``z = 0``) to the free surface (``z = depth``).
+A geometry driven this way is a :class:`~rheoflow.geometry.base.SlopedLayer`: ``problem_at(rheology,
+cells, theta_deg, depth)``, ``fixed_depth`` (the configured depth, or None for automatic) and
+``initial_depth``; its last axis runs from the base (``z = 0``) to the free surface (``z = depth``).
 """
 from __future__ import annotations
 

@@ -10,8 +10,9 @@ solve warm-started from the previous one. The depth is held fixed during the roo
 automatically at the first slope that carries the flow), so that ``Q(theta)`` is a smooth function of
 the slope alone. ``Q`` is the geometry's own ``flow_rate`` observable.
 
-A geometry driven this way is driven by :mod:`rheoflow.drivers.depth` too, and provides
-``static_slope(rheology)`` (tan theta below which it is static).
+A geometry driven this way is driven by :mod:`rheoflow.drivers.depth` too: a
+:class:`~rheoflow.geometry.base.SlopedLayer`, whose ``static_slope(rheology)`` (tan theta below which it
+is static) is where the search starts.
 """
 from __future__ import annotations
 

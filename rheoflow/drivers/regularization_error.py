@@ -80,9 +80,8 @@ def estimate(geometry, solver, problem, result, observables: dict) -> dict:
     eps), the re-solve is repeated at ``eps/K^2``, ... (at most :data:`MAX_LEVELS`) and ``O(0)`` is
     extrapolated from the finest pair, until that pair's own relative difference is below 1."""
     name = main_observable(geometry, observables)
-    wanted = getattr(solver.params, "regularization_error", True)  # solver.regularization_error: false
-    if (not wanted or name is None or not regularised(problem) or not result.converged
-            or getattr(solver, "transient", False)
+    if (not solver.estimates_regularization_error or name is None or not regularised(problem)
+            or not result.converged
             or not np.isfinite(observables[name])):  # an observable undefined here (no band): nothing to estimate
         return {}
     law = problem.rheology
@@ -142,13 +141,14 @@ def _relative(value, extrapolated) -> float:
 
 def _tangent(geometry, solver, problem, result, observables, name) -> dict | None:
     """The tangent estimate (:data:`TANGENT_FROM`), or None where it does not apply or is not trusted."""
-    if (math.prod(problem.shape) < TANGENT_FROM or not hasattr(solver, "predict")
-            or len(problem.fields) > 1):  # a coupled law's fluidity has no tangent here
+    if math.prod(problem.shape) < TANGENT_FROM or len(problem.fields) > 1:  # a coupled law's fluidity: no tangent
         return None
     start = time.perf_counter()
     law = problem.rheology
     fine = dataclasses.replace(problem, rheology=law.with_eps(law.regularization.eps / K))
     state = solver.predict(fine, initial=result.fields["u"], previous=law)
+    if state is None:  # the solver has no predictor (Solver.predict): re-solve instead
+        return None
     extrapolated = _extrapolate(observables[name], _observe(geometry, fine, state, name))
     relative = _relative(observables[name], extrapolated)
     if not relative <= WARN_ABOVE:

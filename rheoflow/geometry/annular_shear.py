@@ -28,7 +28,6 @@ from pydantic import Field, ValidationInfo, field_validator, model_validator
 
 from ..errors import ConfigError, NoSteadyFlowError
 from ..schema import StrictModel
-from ..rheology.base import Rheology
 from .base import Axis, Cylindrical, Geometry, Problem, Traction, Wall
 from .profiles import integrate_from, relative_l2
 
@@ -87,7 +86,7 @@ class AnnularShear(Geometry):
         tau_i = self.inner_stress(rheology)  # raises where no steady flow exists
         inner = Wall(p.inner_wall_velocity) if self.rate_controlled else Traction(tau_i)
         drive = "moving inner wall" if self.rate_controlled else "shear stress on the inner wall"
-        local = type(rheology).extra_fields is Rheology.extra_fields  # a nonlocal law has no quadrature
+        local = rheology.local  # a nonlocal law has no quadrature
         return Problem(axes=(Axis.uniform("r", p.outer_radius - p.inner_radius, cells[0], start=p.inner_radius),),
                        boundaries={"r_min": inner, "r_max": Wall(0.0)},
                        pressure=lambda x: np.full(np.shape(x["r"]), p.pressure), body_force=0.0,

@@ -27,6 +27,8 @@ class Geometry(ABC):
     """A scene. Subclasses set ``Params`` and implement :meth:`problem` and :meth:`diagnostics`."""
 
     Params: ClassVar[type[BaseModel]]
+    registered_name: ClassVar[str | None] = None
+    """The name it is registered under (set by :mod:`rheoflow.registry`); None for an unregistered class."""
     default_cells: ClassVar[tuple[int, ...]] = (200,)
     grid_dimensions: ClassVar[tuple[int, ...] | None] = None
     """How many cell counts ``solver.cells`` may give (``(1,)``: a 1-D scene); None: any."""
@@ -104,6 +106,13 @@ class Geometry(ABC):
         ``fields`` whose first ``leading`` axes are not spatial (snapshots: time). Default: unchanged."""
         return mesh, fields
 
+    def analysis(self, problem: Problem, solver) -> dict:
+        """Scalar diagnostics that need an analysis on ``solver``'s discretisation beside the answer
+        (e.g. the incline's stopping height, through :meth:`Solver.static_growth_rate`): every driver
+        records them (:func:`rheoflow.drivers.finish`) before :meth:`diagnostics`, which finds them in
+        ``result.diagnostics``. Calls only the Solver interface. Default: none."""
+        return {}
+
     # -- which outer loop answers this scene ------------------------------------------------------
 
     def driver(self, solver):
@@ -112,10 +121,44 @@ class Geometry(ABC):
 
         return SingleSolve()
 
+    def analytic(self, rheology: Rheology, cells: tuple[int, ...], solver):
+        """The exact answer that needs no mesh solve (a :class:`rheoflow.drivers.AnalyticAnswer`), or None
+        where this law has none here (then one solve answers): what the :class:`~rheoflow.drivers.Analytic`
+        driver asks a scene whose :meth:`driver` returns it; ``solver`` is the configured one (for an
+        analysis on its discretisation, e.g. a stopping height). Default: None."""
+        return None
+
     def solve(self, solver, rheology: Rheology, cells: tuple[int, ...]):
         """Answer the scene with ``solver``: what :func:`rheoflow.run` does, through :meth:`driver`."""
         return self.driver(solver).run(self, solver, rheology, cells)
 
     @property
     def name(self) -> str:
-        return getattr(type(self), "registered_name", type(self).__name__)
+        return self.registered_name or type(self).__name__
+
+
+class SlopedLayer(Geometry):
+    """A scene of a layer on a slope whose domain depth is not physical (the heap): the interface of the
+    drivers :class:`~rheoflow.drivers.AutoDepth` (the depth grown until a static zone separates flow and
+    base) and :class:`~rheoflow.drivers.InverseSlope` (the slope that carries an imposed flow rate). Its
+    last axis runs from the base (``z = 0``) to the free surface (``z = depth``)."""
+
+    @abstractmethod
+    def problem_at(self, rheology: Rheology, cells: tuple[int, ...], theta_deg: float, depth: float) -> Problem:
+        """The reduced problem at slope ``theta_deg`` [deg] on a domain of depth ``depth`` [m]; raises
+        :class:`~rheoflow.errors.NoSteadyFlowError` at or above the law's critical slope."""
+
+    @abstractmethod
+    def static_slope(self, rheology: Rheology) -> float:
+        """``tan(theta)`` below which the scene is static (its flow rate is regularisation creep): where
+        the inverse mode starts."""
+
+    @property
+    def fixed_depth(self) -> float | None:
+        """The configured domain depth [m], or None for the automatic one. Default: None."""
+        return None
+
+    @property
+    @abstractmethod
+    def initial_depth(self) -> float:
+        """The domain depth [m] the automatic depth starts from."""

@@ -29,7 +29,7 @@ from pydantic import Field, model_validator
 
 from ..errors import ConfigError, NoSteadyFlowError
 from ..schema import G, StrictModel
-from .base import Axis, Boundary, Geometry, Problem
+from .base import Axis, Boundary, Problem, SlopedLayer
 from .heap_diagnostics import OBSERVABLE_UNITS, heap_diagnostics, heap_observables, mirror
 
 PAPER_D = 0.53e-3
@@ -69,7 +69,7 @@ class HeapParams(StrictModel):
         return self.theta_deg is None
 
 
-class Heap(Geometry):
+class Heap(SlopedLayer):
     """Heap flow between rough sidewalls (2-D cross-section u(y, z), Jop et al. 2006)."""
 
     Params = HeapParams

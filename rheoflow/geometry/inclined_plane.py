@@ -15,7 +15,8 @@ where tan(theta) reaches the law's limiting friction (mu_2 for mu(I)): the layer
 A nonlocal law (a fluidity field, physics.md section 10) has a stopping height ``h_stop(theta)``: the depth
 at which the static state ``g = 0`` loses linear stability, found here as the zero crossing in ``h`` of
 the largest growth rate of the linearised fluidity equation on the layer (a small symmetric generalised
-eigenvalue problem on the run's own mesh, :meth:`Rheology.static_growth_rate`). Below ``h_stop`` the layer
+eigenvalue problem on the run's own mesh and the solver's discretisation, which the driver hands over:
+:meth:`Solver.static_growth_rate`). Below ``h_stop`` the layer
 is static (the exact answer ``u = 0``, ``g = 0``, no mesh solve); above it the flowing branch is solved
 from the local fluidity. Every law reports the Froude number ``u_mean / sqrt(g h cos(theta))`` (the
 Pouliquen flow rule plots it against ``h/h_stop``).
@@ -51,9 +52,9 @@ class InclinedPlane(Geometry):
         return math.radians(self.params.theta_deg)
 
     def problem(self, rheology, cells):
-        return self.problem_at(rheology, cells, self.params.depth)
+        return self.layer_problem(rheology, cells, self.params.depth)
 
-    def problem_at(self, rheology, cells, h: float) -> Problem:
+    def layer_problem(self, rheology, cells, h: float) -> Problem:
         """The reduced problem of a layer of depth ``h`` [m] at the configured slope."""
         self.check_cells(cells)
         limit = rheology.friction_limit()
@@ -95,43 +96,44 @@ class InclinedPlane(Geometry):
 
     # -- the stopping height of a nonlocal law ------------------------------------------------------
 
-    def growth_rate(self, rheology, cells, h: float) -> float:
+    def growth_rate(self, rheology, cells, h: float, solver) -> float | None:
         """Largest growth rate [-] of a perturbation of the static layer of depth ``h``, whose stress ratio
-        is ``tan(theta)`` at every depth (5a); None for a law without a static-stability analysis."""
-        if not hasattr(rheology, "static_growth_rate"):
-            return None
-        problem = self.problem_at(rheology, cells, h)
-        return rheology.static_growth_rate(problem, np.full(problem.shape, math.tan(self.theta)))
+        is ``tan(theta)`` at every depth (5a), on ``solver``'s discretisation
+        (:meth:`Solver.static_growth_rate`); None for a law without a static-stability analysis."""
+        problem = self.layer_problem(rheology, cells, h)
+        return solver.static_growth_rate(problem, np.full(problem.shape, math.tan(self.theta)))
 
-    def stopping_height(self, rheology, cells) -> float | None:
+    def stopping_height(self, rheology, cells, solver) -> float | None:
         """``h_stop`` [m]: the depth at which :meth:`growth_rate` crosses zero (0 where every depth is
         unstable, inf where none is); None for a local law, which has no length scale."""
-        key = (id(rheology), tuple(cells))
+        key = (id(rheology), tuple(cells), id(solver))
         if key not in self.__dict__.setdefault("_h_stop", {}):
-            self._h_stop[key] = self._stopping_height(rheology, cells)
+            self._h_stop[key] = self._stopping_height(rheology, cells, solver)
         return self._h_stop[key]
 
-    def _stopping_height(self, rheology, cells):
-        if self.growth_rate(rheology, cells, self.params.depth) is None:
+    def _stopping_height(self, rheology, cells, solver):
+        def s(h):
+            return self.growth_rate(rheology, cells, h, solver)
+
+        h = self.params.depth
+        if s(h) is None:
             return None
         # s(h) rises monotonically with h (a deeper layer has longer, less damped modes): bracket the zero
         # from the configured depth by factors of 4 (up to 1e6 either way), then Brent in log h
-        h = self.params.depth
-        if self.growth_rate(rheology, cells, 1e6 * h) <= 0:
+        if s(1e6 * h) <= 0:
             return math.inf
-        if self.growth_rate(rheology, cells, 1e-6 * h) >= 0:
+        if s(1e-6 * h) >= 0:
             return 0.0
-        rising = self.growth_rate(rheology, cells, h) < 0
+        rising = s(h) < 0
         while True:
             other = h * (4.0 if rising else 0.25)
-            if (self.growth_rate(rheology, cells, other) < 0) != rising:
+            if (s(other) < 0) != rising:
                 break
             h = other
         from scipy.optimize import brentq  # here, not at import: start-up time of every run
 
         lo, hi = sorted((h, other))
-        root = brentq(lambda t: self.growth_rate(rheology, cells, math.exp(t)), math.log(lo), math.log(hi),
-                      xtol=1e-10, rtol=1e-12)
+        root = brentq(lambda t: s(math.exp(t)), math.log(lo), math.log(hi), xtol=1e-10, rtol=1e-12)
         return math.exp(root)
 
     def driver(self, solver):
@@ -141,12 +143,20 @@ class InclinedPlane(Geometry):
 
         return SingleSolve() if solver.transient else Analytic()
 
-    def analytic(self, rheology, cells):
+    def analysis(self, problem, solver) -> dict:
+        """A nonlocal law's stopping height ``h_stop`` [m] on ``solver``'s discretisation, and
+        ``h_over_h_stop`` (inf where ``h_stop = 0``); none for a local law."""
+        h_stop = self.stopping_height(problem.rheology, problem.shape, solver)
+        if h_stop is None:
+            return {}
+        return {"h_stop": h_stop, "h_over_h_stop": self.params.depth / h_stop if h_stop > 0 else math.inf}
+
+    def analytic(self, rheology, cells, solver):
         """Below ``h_stop`` the static state ``u = 0``, ``g = 0`` (the only steady solution there,
         physics.md section 10), with its statics ``tau = rho g sin(theta) (h - z)``; None otherwise."""
         from ..drivers import AnalyticAnswer
 
-        h_stop = self.stopping_height(rheology, cells)
+        h_stop = self.stopping_height(rheology, cells, solver)
         h = self.params.depth
         if h_stop is None or h > h_stop:
             return None
@@ -156,7 +166,8 @@ class InclinedPlane(Geometry):
         zero = np.zeros_like(z)
         where = (f"h = {h:.4g} m is below h_stop = {h_stop:.4g} m" if math.isfinite(h_stop)
                  else "tan(theta) <= mu_s: no depth flows")
-        why = (f"static: {where}, where the static state g = 0 is linearly stable (largest growth rate {self.growth_rate(rheology, cells, h):.3g} < 0) and is "
+        s = self.growth_rate(rheology, cells, h, solver)
+        why = (f"static: {where}, where the static state g = 0 is linearly stable (largest growth rate {s:.3g} < 0) and is "
                "the only steady solution (physics.md section 10): u = 0 exactly")
         return AnalyticAnswer(problem, zero, zero, tau, "static state below the stopping height",
                               notes={"reduction": "1-D static layer, statics tau = rho g sin(theta) (h - z)"},
@@ -179,9 +190,8 @@ class InclinedPlane(Geometry):
             result.units.update({"/diagnostics/u_exact": "m/s", "/diagnostics/surface_velocity_exact": "m/s",
                                  "/diagnostics/flow_rate_exact": "m^2/s"})
         result.units.update({"/diagnostics/depth": "m", "/diagnostics/theta_deg": "deg"})
-        h_stop = self.stopping_height(problem.rheology, problem.shape)
+        h_stop = result.diagnostics.get("h_stop")  # from analysis(), where the law has a stopping height
         if h_stop is not None:
-            d.update({"h_stop": h_stop, "h_over_h_stop": self.params.depth / h_stop if h_stop > 0 else math.inf})
             result.units.update({"/diagnostics/h_stop": "m", "/diagnostics/h_over_h_stop": "1"})
             if result.diagnostics.get("branch") != "static":
                 d["branch"] = "flowing"

@@ -98,7 +98,7 @@ class SimpleShear(Geometry):
         needs_mesh = solver.transient or (self.params.gravity and self.rate_controlled)
         return SingleSolve() if needs_mesh else Analytic()
 
-    def analytic(self, rheology, cells):
+    def analytic(self, rheology, cells, solver):
         """The exact state without a mesh solve (:class:`~rheoflow.drivers.AnalyticAnswer`); None for a
         law with a field of its own (a nonlocal fluidity vanishing at the plates is not homogeneous)."""
         if not rheology.local:

@@ -34,6 +34,8 @@ class Rheology(ABC):
     ``yield_stress``); the derivative and the inverse flow curve have numerical defaults."""
 
     Params: ClassVar[type[BaseModel]]
+    registered_name: ClassVar[str | None] = None
+    """The name it is registered under (set by :mod:`rheoflow.registry`); None for an unregistered class."""
     needs_regularization: ClassVar[bool] = True
     """False for laws whose viscosity stays bounded as |gd| -> 0 (then no regularisation is applied)."""
 
@@ -97,9 +99,10 @@ class Rheology(ABC):
         return exact
 
     def extra_fields(self, problem) -> tuple:
-        """The unknown fields this law adds to ``problem``, each with its equation
-        (:class:`rheoflow.solvers.system.FieldEquation`); () for a local viscosity (docs/plugins.md,
-        "A law with a field of its own")."""
+        """The unknown fields this law adds to ``problem``, each declared with its equation, solver-free
+        (:mod:`rheoflow.rheology.fields`, e.g. a :class:`~rheoflow.rheology.fields.FluidityField`; a
+        plugin may return its own discretised :class:`rheoflow.solvers.system.FieldEquation`); () for a
+        local viscosity (docs/plugins.md, "A law with a field of its own")."""
         return ()
 
     @property
@@ -136,7 +139,7 @@ class Rheology(ABC):
 
     @property
     def name(self) -> str:
-        return getattr(type(self), "registered_name", type(self).__name__)
+        return self.registered_name or type(self).__name__
 
 
 class YieldStressLaw(Rheology):

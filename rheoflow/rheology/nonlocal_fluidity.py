@@ -9,12 +9,15 @@ the steady fluidity equation
     A^2 d^2 lap(g) = (mu_s - mu) g + b mu sqrt(rho_s d^2 / P) g^2,      b = (mu_2 - mu_s) / I0,
 
 solved with ``mu g = |gd|`` substituted (physics.md section 10, "coupled form" and "what rheoflow
-solves"), as a second unknown field next to the velocity (:class:`rheoflow.solvers.fluidity.FluidityEquation`).
+solves"), as a second unknown field next to the velocity: the law declares it, solver-free
+(:class:`~rheoflow.rheology.fields.FluidityField`), and the solvers discretise it
+(:mod:`rheoflow.solvers.fluidity`).
 Its homogeneous solution, the local limit, is the linearised mu(I) law ``mu = mu_s + b I``, which is what
 :meth:`viscosity` gives (a yield-stress law: what a flow curve of this law shows). The fluidity vanishes at
 walls and at a rough base (``wall_fluidity: zero``, default) or has no flux there (``no_flux``); free
 surfaces and symmetry planes are always no-flux. ``g = 0`` is always a solution (a static state); whether
-it is stable decides the stopping height (:meth:`static_growth_rate`).
+it is stable decides the stopping height (:meth:`rheoflow.solvers.base.Solver.static_growth_rate`, on the
+solver's discretisation).
 """
 from __future__ import annotations
 
@@ -26,7 +29,7 @@ from pydantic import Field, model_validator
 
 from ..schema import StrictModel
 from .base import YieldStressLaw
-
+from .fields import FieldSpec, FluidityField
 
 
 class NonlocalFluidityParams(StrictModel):
@@ -64,9 +67,13 @@ class NonlocalFluidity(YieldStressLaw):
     # -- the coupled field ----------------------------------------------------------------------
 
     def extra_fields(self, problem) -> tuple:
-        from ..solvers.fluidity import FluidityEquation  # the discretised equation lives with the solvers
-
-        return (FluidityEquation(self, problem),)
+        """The fluidity ``g`` (:class:`~rheoflow.rheology.fields.FluidityField`), zero or without flux
+        on ``problem``'s walls as ``wall_fluidity`` says."""
+        p = self.params
+        spec = FieldSpec("fluidity", "1/s", FluidityField.sides(problem, p.wall_fluidity),
+                         long_name="granular fluidity g = |gd|/mu", positive=True)
+        return (FluidityField(spec=spec, length=self.length, mu_s=p.mu_s, b=self.b, material=self.material,
+                              local=self.local_fluidity),)
 
     def coupled_viscosity(self, shear_rate, pressure, face_fields):
         """``eta = P r(g)``, ``r`` the configured regularisation of ``1/g`` (the fluidity is a strain
@@ -85,15 +92,6 @@ class NonlocalFluidity(YieldStressLaw):
         rate = np.sqrt(np.maximum(np.asarray(pressure, float), 0.0) / m.rho_s) / m.d
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.where(mu > self.params.mu_s, rate * (mu - self.params.mu_s) / (self.b * mu), 0.0)
-
-    def static_growth_rate(self, problem, friction) -> float:
-        """The largest growth rate ``s`` [-] of a perturbation of the static state ``g = 0`` on
-        ``problem``'s mesh, the stress ratio being ``friction`` per cell: the largest eigenvalue of the
-        linearised fluidity operator ``A^2 d^2 lap + (mu - mu_s)`` (physics.md section 10, stopping
-        height). The static state is stable where it is negative."""
-        from ..solvers.fluidity import static_growth_rate
-
-        return static_growth_rate(self, problem, friction)
 
     # -- the local limit (what a flow curve of this law shows) ------------------------------------
 

@@ -47,7 +47,12 @@ ThreadsField = Field(None, ge=0, description="BLAS threads of the solves (rheofl
 
 
 class Solver(ABC):
+    """A backend. Subclasses set ``Params`` and implement :meth:`solve`; the rest of the interface, which
+    drivers call (:mod:`rheoflow.drivers`), has defaults (docs/plugins.md, "Writing a solver")."""
+
     Params: ClassVar[type[BaseModel]]
+    registered_name: ClassVar[str | None] = None
+    """The name it is registered under (set by :mod:`rheoflow.registry`); None for an unregistered class."""
     transient: ClassVar[bool] = False
     """True for time-marching backends: scenes hand them their mesh problem even where a cheaper
     steady reduction exists."""
@@ -68,9 +73,40 @@ class Solver(ABC):
         (:mod:`rheoflow.drivers.regularization_error`). Default: :meth:`solve`."""
         return self.solve(problem, initial=initial)
 
+    def predict(self, problem: Problem, initial: np.ndarray, previous) -> Result | None:
+        """A cheap first-order prediction of the answer of ``problem`` from ``initial``, the converged
+        answer of the same problem for the law ``previous`` (the same law at another regularisation
+        scale): the regularisation-error estimate's first try on large grids
+        (:mod:`rheoflow.drivers.regularization_error`, which re-solves through :meth:`resolve` where
+        this gives None or is not trusted). Default: None (no predictor)."""
+        return None
+
+    @property
+    def estimates_regularization_error(self) -> bool:
+        """Whether drivers estimate the regularisation error of this solver's regularised answers by
+        re-solving (:mod:`rheoflow.drivers.regularization_error`): the option
+        ``solver.regularization_error`` where the solver's ``Params`` declare it, else True; never for a
+        :attr:`transient` backend (its answer is a state in time, not a steady solve to re-solve)."""
+        if self.transient:
+            return False
+        return bool(self.params.regularization_error) if "regularization_error" in type(self.params).model_fields \
+            else True
+
+    def static_growth_rate(self, problem: Problem, friction: np.ndarray) -> float | None:
+        """The largest growth rate [-] of a small perturbation of the static state of ``problem`` (``u = 0``
+        and the law's extra fields zero), the stress ratio being ``friction`` per cell (FiPy order), on
+        this solver's discretisation: positive where the static state is unstable. None where the law
+        declares no field with a static state to analyse (a local law). Drivers hand the solver to the
+        scenes that need it (the incline's stopping height, :meth:`Geometry.analytic`). Default: the
+        finite-volume eigenvalue problem of the declared fluidity
+        (:func:`rheoflow.solvers.fluidity.static_growth_rate`, docs/physics.md section 10)."""
+        from .fluidity import static_growth_rate  # scipy's eigen-solvers: not at ``rheoflow list``
+
+        return static_growth_rate(problem, friction)
+
     @property
     def name(self) -> str:
-        return getattr(type(self), "registered_name", type(self).__name__)
+        return self.registered_name or type(self).__name__
 
 
 def linear_solver(name: str):

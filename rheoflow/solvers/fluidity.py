@@ -1,4 +1,6 @@
-"""The fluidity equation of the nonlocal law (:mod:`rheoflow.rheology.nonlocal_fluidity`), discretised.
+"""The fluidity equation of the nonlocal law (:mod:`rheoflow.rheology.nonlocal_fluidity`), discretised:
+built from the law's solver-free declaration, a :class:`~rheoflow.rheology.fields.FluidityField`
+(its coefficients and wall condition), by :func:`rheoflow.solvers.system.discretised`.
 
 Cell-centred finite volumes on the problem's mesh, integrated over each cell (docs/physics.md section
 10, coupled form):
@@ -35,10 +37,10 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..problem import FieldSpec, Free, Wall
+from ..rheology.fields import FluidityField
+from .field_equation import FieldEquation
 from .linear import Auto
 from .operators import Discretization, FluxJacobian
-from .system import FieldEquation
 
 _TINY = 1e-300
 FLOOR = 1e-3  # starting fluidity where the estimated stress ratio is below mu_s, relative to its largest
@@ -47,13 +49,9 @@ FLOOR = 1e-3  # starting fluidity where the estimated stress ratio is below mu_s
 class FluidityEquation(FieldEquation):
     """``A^2 d^2 lap(g) = mu_s g - |gd| + b a |gd| g`` for the field ``/fields/fluidity`` [1/s]."""
 
-    def __init__(self, law, problem):
-        self.law = law
-        zero = law.params.wall_fluidity == "zero"
-        sides = {side: (Wall(0.0) if zero and bc.kind != "neumann" else Free())
-                 for side, bc in problem.boundaries.items()}
-        self.spec = FieldSpec("fluidity", "1/s", sides, long_name="granular fluidity g = |gd|/mu",
-                              positive=True)
+    def __init__(self, field: FluidityField, problem):
+        self.field = field  # the law's declaration: coefficients, boundary conditions
+        self.spec = field.spec
         self._ops = None
 
     # -- operators --------------------------------------------------------------------------------
@@ -75,7 +73,7 @@ class FluidityEquation(FieldEquation):
         (``blocks``, ``walls``), the fluidity Laplacian ``L g + l``, and the coefficients ``c2 = A^2 d^2``,
         ``mu_s``, ``ba = b a`` (``a`` its cell mean) and the cell masses ``M``."""
         if self._ops is None or self._ops[0] is not system:
-            law, m = self.law, self.law.material
+            f, m = self.field, self.field.material
             disc = system.discs[self.spec.name]
             blocks, walls = one_sided_gradient(system.momentum)
             L, l = disc.diffusion()
@@ -87,10 +85,10 @@ class FluidityEquation(FieldEquation):
             rows = np.repeat(np.arange(disc.n_cells), np.diff(L.indptr))
             # the Jacobian's blocks assembled into patterns fixed per system (a row-weighted sum of the
             # gradient blocks; the Laplacian's data with its diagonal shifted), not by sparse products
-            ops = {"blocks": blocks, "walls": walls, "L": L, "l": l, "c2": law.length**2,
+            ops = {"blocks": blocks, "walls": walls, "L": L, "l": l, "c2": f.length**2,
                    "diagonal": np.flatnonzero(L.indices == rows),
                    "gradient": FluxJacobian(disc, blocks, left=sp.identity(disc.n_cells, format="csr")),
-                   "mu_s": law.params.mu_s, "ba": law.b * m.d * np.sqrt(m.rho_s) * mean_inverse_sqrt(disc),
+                   "mu_s": f.mu_s, "ba": f.b * m.d * np.sqrt(m.rho_s) * mean_inverse_sqrt(disc),
                    "M": disc.mass}
             self._ops = (system, ops)
         return self._ops[1]
@@ -145,14 +143,15 @@ class FluidityEquation(FieldEquation):
         else:  # the Newtonian (eta = 1) solve: its stress ratio
             S, _ = self.shear_rate(system, carried_velocity(mom, None, None, linear), jacobian=False)
             with np.errstate(divide="ignore", invalid="ignore"):
-                g = self.law.local_fluidity(np.where(P > 0, S / P, 0.0), P)
+                g = self.field.local(np.where(P > 0, S / P, 0.0), P)
         top = np.max(g, initial=0.0)
         if top <= 0:  # no estimate of the flowing branch: the scale of the fluidity at this pressure
-            m = self.law.material
+            m = self.field.material
             top = float(np.sqrt(np.max(P) / m.rho_s) / m.d)
         g = np.maximum(g, FLOOR * top)
         if not np.any(q):
-            state["u"] = carried_velocity(mom, self.law, system.discs[self.spec.name].face_values(g), linear)
+            law = system.problem.rheology  # the law that declared this field: its coupled viscosity
+            state["u"] = carried_velocity(mom, law, system.discs[self.spec.name].face_values(g), linear)
         return g
 
 
@@ -211,16 +210,19 @@ def mean_inverse_sqrt(disc: Discretization) -> np.ndarray:
     return best
 
 
-def static_growth_rate(law, problem, friction) -> float:
-    """Largest eigenvalue ``s`` of ``(A^2 d^2 L + diag(M (mu - mu_s))) v = s M v`` on ``problem``'s mesh
+def static_growth_rate(problem, friction) -> float | None:
+    """Largest eigenvalue ``s`` of ``(xi^2 L + diag(M (mu - mu_s))) v = s M v`` on ``problem``'s mesh
     (``friction`` mu per cell, FiPy order): the linearised fluidity equation about ``g = 0``, a
-    symmetric generalised eigenvalue problem with the cell masses as mass matrix (physics.md 10)."""
-    eq = FluidityEquation(law, problem)
-    disc = eq.discretization(problem)
+    symmetric generalised eigenvalue problem with the cell masses as mass matrix (physics.md 10), of
+    the fluidity ``problem``'s law declares; None where it declares none (no static state to analyse)."""
+    field = next((f for f in problem.equations if isinstance(f, FluidityField)), None)
+    if field is None:
+        return None
+    disc = FluidityEquation(field, problem).discretization(problem)
     L, _ = disc.diffusion()
     M = disc.mass
     scale = 1.0 / np.sqrt(M)
-    K = sp.diags(scale) @ (law.length**2 * L) @ sp.diags(scale) + sp.diags(np.asarray(friction, float) - law.params.mu_s)
+    K = sp.diags(scale) @ (field.length**2 * L) @ sp.diags(scale) + sp.diags(np.asarray(friction, float) - field.mu_s)
     K = 0.5 * (K + K.T)
     n = K.shape[0]
     if n <= 1500:

@@ -3,7 +3,8 @@
 The unknown vector stacks the fields of :attr:`Problem.fields` in order, the velocity (its unknown
 ``q``: ``u``, or ``omega = u/r`` in cylindrical coordinates) first. The momentum rows are the
 finite-volume residual of :mod:`rheoflow.solvers.operators`; a law with an extra field contributes that
-field's :class:`FieldEquation`, and the viscosity may depend on the extra fields' face values
+field's :class:`FieldEquation` (built from the law's solver-free declaration by :func:`discretised`;
+:mod:`rheoflow.solvers.field_equation`), and the viscosity may depend on the extra fields' face values
 (:meth:`Rheology.coupled_viscosity`). The Jacobian is assembled block by block,
 
     J = [[J_uu, J_ug], [J_gu, J_gg]],   J_ug = D diag(A (n.g) d eta/d g_f) Fv_g,
@@ -17,59 +18,37 @@ unchanged). With a single field the system is exactly the momentum discretisatio
 """
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
-
 import math
 
 import numpy as np
 import scipy.sparse as sp
 
-from ..problem import FieldSpec, Problem
+from ..problem import Problem
+from ..rheology.fields import FluidityField
+from .field_equation import FieldEquation
+from .fluidity import FluidityEquation
 from .linear import same_pattern
 from .operators import Discretization
 
 FALL = 1e-3  # the largest relative fall of a positive field in one Newton step (System.advance)
 
 
-class FieldEquation(ABC):
-    """The equation of a field a law adds to the problem (e.g. a nonlocal fluidity).
+def discretised(declared, problem: Problem) -> FieldEquation:
+    """The discrete equation of a field a law declares (:meth:`Rheology.extra_fields`): a
+    :class:`FieldEquation` as given (a plugin's own discretisation), else the one this core builds for
+    the declaration's kind (:data:`DISCRETISATIONS`). Any other object: a TypeError naming it."""
+    if isinstance(declared, FieldEquation):
+        return declared
+    for kind, build in DISCRETISATIONS.items():
+        if isinstance(declared, kind):
+            return build(declared, problem)
+    raise TypeError(f"{problem.rheology.name} declares a field of kind {type(declared).__name__}, which no "
+                    f"discretisation of rheoflow.solvers builds (known: "
+                    f"{', '.join(k.__name__ for k in DISCRETISATIONS)}, or a FieldEquation)")
 
-    A law returns instances from :meth:`Rheology.extra_fields`. The residual is per cell (integrated
-    over the cell like the momentum residual) and the Jacobian is given per unknown field it depends
-    on, as sparse blocks ``d R_self / d q_name`` of shape (n_cells, n_cells)."""
 
-    spec: FieldSpec
-
-    def discretization(self, problem: Problem) -> Discretization:
-        """The operators of this field on ``problem``'s mesh (default: :meth:`Discretization.build`
-        with this field's boundary conditions); its face values enter the coupled viscosity."""
-        return Discretization.build(problem, self.spec)
-
-    def cell_shear_rate(self, system: "System", q: np.ndarray) -> np.ndarray | None:
-        """The cell shear rate this equation uses, if it is not the momentum's Green-Gauss one: the
-        result's fields (shear rate, stress, friction, yielded) then use it too, so that they agree
-        with the equation (None: the default)."""
-        return None
-
-    def initial(self, system: "System", state: dict) -> np.ndarray:
-        """Starting values (default zero), given the starting state of the fields before it (an
-        equation may replace ``state["u"]`` there, e.g. a zero velocity by one consistent with its field)."""
-        return np.zeros(system.n_cells)
-
-    @abstractmethod
-    def residual_and_jacobian(self, system: "System", state: dict, law) -> tuple[np.ndarray, dict]:
-        """``(R, {field name: d R / d field})`` at ``state`` (``{name: unknown cell values}``)."""
-
-    def residual(self, system: "System", state: dict, law) -> np.ndarray:
-        return self.residual_and_jacobian(system, state, law)[0]
-
-    def scale(self, system: "System", state: dict, law) -> float:
-        """The residual a relative error of one in this field would make (``|diag J| max|field|``, or
-        ``|diag J|`` while the field is zero): convergence of its rows is measured relative to it."""
-        _, blocks = self.residual_and_jacobian(system, state, law)
-        diagonal = np.linalg.norm(blocks[self.spec.name].diagonal())
-        size = np.max(np.abs(state[self.spec.name]), initial=0.0)
-        return max(diagonal * (size if size > 0 else 1.0), 1e-300)
+DISCRETISATIONS = {FluidityField: FluidityEquation}
+"""Declared field kind (:mod:`rheoflow.rheology.fields`) -> its discrete equation ``(declared, problem)``."""
 
 
 class System:
@@ -81,7 +60,7 @@ class System:
         self.problem = problem
         with _fipy.shared_meshes():  # one FiPy mesh for every field (its geometry computed once)
             self.momentum = Discretization.build(problem)
-            self.equations = problem.equations
+            self.equations = tuple(discretised(declared, problem) for declared in problem.equations)
             self.discs = {"u": self.momentum}
             for eq in self.equations:
                 self.discs[eq.spec.name] = eq.discretization(problem)
