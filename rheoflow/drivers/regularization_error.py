@@ -83,8 +83,8 @@ def estimate(geometry, solver, problem, result, observables: dict) -> dict:
     eps), the re-solve is repeated at ``eps/K^2``, ... (at most :data:`MAX_LEVELS`) and ``O(0)`` is
     extrapolated from the finest pair, until that pair's own relative difference is below 1."""
     name = main_observable(geometry, observables)
-    wanted = getattr(solver.params, "regularization_error", True)  # solver.regularization_error: false
-    if (not wanted or name is None or not regularised(problem) or not result.converged
+    if (not solver.estimates_regularization_error or name is None or not regularised(problem)
+            or not result.converged
             or not np.isfinite(observables[name])):  # an observable undefined here (no band): nothing to estimate
         return {}
     if solver.transient and not result.attrs.get("steady_state_reached"):
@@ -156,15 +156,16 @@ def _relative(value, extrapolated) -> float:
 def _tangent(geometry, solver, problem, result, observables, name) -> dict | None:
     """The tangent estimate (``solver.regularization_error_method``: tangent, or auto from
     :data:`TANGENT_FROM` cells), or None where it is not asked for, does not apply or is not trusted."""
-    method = getattr(solver.params, "regularization_error_method", "auto")
+    method = solver.regularization_error_method
     if (method == "resolve" or (method == "auto" and math.prod(problem.shape) < TANGENT_FROM)
-            or not hasattr(solver, "predict")
             or len(problem.fields) > 1):  # a coupled law's fluidity has no tangent here
         return None
     start = time.perf_counter()
     law = problem.rheology
     fine = dataclasses.replace(problem, rheology=law.with_eps(law.regularization.eps / K))
     state = solver.predict(fine, initial=result.fields["u"], previous=law)
+    if state is None:  # the solver has no predictor (Solver.predict): re-solve instead
+        return None
     extrapolated = _extrapolate(observables[name], _observe(geometry, fine, state, name))
     relative = _relative(observables[name], extrapolated)
     if not relative <= WARN_ABOVE:

@@ -34,6 +34,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .operators import Discretization
+from .primal_dual import PrimalDual
 
 FROM = 40_000  # cells: below, a global step (banded LU) costs as little as the local ones
 SHARE = 0.99  # of |R|^2 the selected cells carry
@@ -46,7 +47,7 @@ GOAL = 0.1  # local steps stop once the residual is below this fraction of its v
 class Patch:
     """The operators of a :class:`~rheoflow.solvers.operators.Discretization` restricted to the faces
     ``faces``, the rows ``rows`` and the unknowns ``cols`` (index arrays into the grid's faces and
-    cells): what :class:`~rheoflow.solvers.newton.PrimalDual` and the residual read of a
+    cells): what :class:`~rheoflow.solvers.primal_dual.PrimalDual` and the residual read of a
     discretisation, whose own methods compute on them."""
 
     has_robin = False
@@ -76,8 +77,6 @@ class LocalElimination:
     @staticmethod
     def unsupported(system, linearization) -> str | None:
         """Why local steps cannot run on ``system`` with ``linearization`` (None if they can)."""
-        from .newton import PrimalDual
-
         if not isinstance(linearization, PrimalDual):
             return "it moves the primal-dual Newton's dual variable (solver.linearization: primal_dual)"
         if system.coupled:
@@ -139,8 +138,6 @@ class LocalElimination:
         returns the new ``x`` and leaves ``newton.R``, ``newton.J`` at it (unchanged if no step was
         taken)."""
         import scipy.sparse.linalg as spla
-
-        from .newton import PrimalDual
 
         S = self.select(newton.R) if self.linearization.w is not None else None
         if S is None:
