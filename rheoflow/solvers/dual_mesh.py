@@ -151,6 +151,12 @@ class DualMesh:
             tri_w.append(w)
             tri_P.append(P)
         flat = np.concatenate(tri_nodes)  # (m, 3) indices into the node grid
+        # for the cell shear rate beside a free surface: where each triangle's gradient components sit
+        # (the corner's coordinates, the midpoint of the corner's edge along each axis)
+        corner = np.stack([Y.ravel()[flat[:, 0]], Z.ravel()[flat[:, 0]]])
+        self._edge_mid = 0.5 * (corner + np.stack([Y.ravel()[flat[:, 1]], Z.ravel()[flat[:, 2]]]))
+        self._corner = corner
+        self._problem = problem
         self.b = np.concatenate(tri_b)  # (m, 3, 2): g_T = sum_a b[T, a] u_a
         self.weights = np.concatenate(tri_w)
         self.pressure = np.concatenate(tri_P)
@@ -221,9 +227,54 @@ class DualMesh:
         return rigid_zones_at_rest(u, self._vertex[rigid], self._vertex_value)
 
     def cell_shear_rate(self, u, strain):
-        """Per cell, the weighted mean strain rate ``|d|`` of the triangles at its node."""
+        """Per cell, the weighted mean strain rate ``|d|`` of the triangles at its node; at a node beside a
+        free surface (no nodes beyond it), the rate whose stress has the normal part of :meth:`_surface_parts`
+        (docs/numerics.md, "The cell shear rate at a free surface or traction face"): all of that node's
+        triangles lie on one side of it, their mean rate is that of a point half a cell deeper, where
+        ``|gd| ~ sqrt(depth)`` is larger by a grid-independent factor (1.29 on the heap's top row)."""
+        from .operators import _flow_curve_rate
+
         w = self.incidence @ self.weights
-        return (self.incidence @ (self.weights * np.linalg.norm(strain, axis=0))) / np.maximum(w, _TINY)
+        rate = (self.incidence @ (self.weights * np.linalg.norm(strain, axis=0))) / np.maximum(w, _TINY)
+        for cells, normal_stress, tangential_rate, pressure in self._surface_parts(strain):
+            at_stress = _flow_curve_rate(self._problem.rheology, normal_stress, tangential_rate, pressure)
+            rate[cells] = np.where(np.isfinite(at_stress), at_stress, rate[cells])
+        return rate
+
+    def _surface_parts(self, strain):
+        """Per free-surface side (normal to axis k, at ``x_s``): its cells, the normal stress at their
+        nodes and the tangential rate there, and their pressure. The normal stress ``lam_k`` of each
+        triangle at the node sits at the midpoint of its edge along k, between the node and its
+        neighbour away from the surface; it is interpolated linearly to the node from the surface, where
+        it vanishes (weights ``w_T``; the stress ``|lam| d/|d|`` of the law, 0 on a rigid triangle, whose
+        stress is not unique). The tangential rate is the mean ``d_j`` of the node's triangles whose edge
+        along the other axis j lies on the node's own line (at its distance from the surface)."""
+        problem = self._problem
+        law = problem.rheology
+        axes = problem.axes
+        mag = np.linalg.norm(strain, axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lam = np.where(mag > 0, law.stress(mag, self.pressure) / mag, 0.0) * strain
+        centres = np.meshgrid(axes[0].centres, axes[1].centres, indexing="ij")
+        x = [c.ravel(order="F") for c in centres]  # FiPy order: the first axis fastest
+        P = np.asarray(problem.pressure({a.name: c for a, c in zip(axes, x)}), float) * np.ones(self.n_cells)
+        inc = self.incidence
+        for k, axis in enumerate(axes):
+            j = 1 - k
+            for end, at in (("min", 0), ("max", -1)):
+                bc = problem.velocity.boundaries[f"{axis.name}_{end}"]
+                if bc.kind != "neumann" or not _unloaded(problem, k, axis.faces[at], axes):
+                    continue
+                x_s = axis.faces[at]
+                cells = np.flatnonzero(np.isclose(x[k], axis.centres[at]))
+                pairs = inc[cells].tocoo()  # (row among cells, triangle) of every node-triangle pair
+                r, t = pairs.row, pairs.col
+                n, w, x_node = len(cells), self.weights[t], x[k][cells][r]
+                share = (x_s - x_node) / (x_s - self._edge_mid[k][t])  # the node's depth over the edge's
+                normal = np.bincount(r, w * share * lam[k][t], n) / np.maximum(np.bincount(r, w, n), _TINY)
+                line = w * np.isclose(self._corner[k][t], x_node)
+                tangential = np.bincount(r, line * strain[j][t], n) / np.maximum(np.bincount(r, line, n), _TINY)
+                yield cells, np.abs(normal), np.abs(tangential), P[cells]
 
 
 def rigid_zones_at_rest(u, elements, vertex_value):

@@ -26,6 +26,7 @@ explicitly are inside it. Everything here is plain scipy.sparse built from FiPy'
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,6 +45,24 @@ def _side_masks(mesh, names):
     x = np.asarray(mesh.faceCenters.value, dtype=float).reshape(len(names), -1)
     return {f"{axis}_{end}": x[k] == (x[k].min() if end == "min" else x[k].max())
             for k, axis in enumerate(names) for end in ("min", "max")}
+
+
+def _traction_faces(spec, mesh, names, face_pressure, cell_pressure) -> np.ndarray:
+    """The velocity's boundary faces whose stress is imposed and not zero by symmetry: ``Traction`` and
+    ``Robin`` faces, and ``Free`` faces where the pressure vanishes (a free surface; relative to the
+    largest cell pressure, 1e-12). A ``Free`` face under pressure is a symmetry plane (as on the dual
+    mesh, :mod:`.dual_mesh`), where the field is even and the Green-Gauss gradient is second order."""
+    out = np.zeros(len(face_pressure), bool)
+    if not spec.velocity:
+        return out
+    floor = 1e-12 * float(np.max(np.abs(cell_pressure), initial=0.0))
+    for side, mask in _side_masks(mesh, names).items():
+        kind = spec.boundaries[side].kind
+        if kind in ("stress", "robin"):
+            out |= mask
+        elif kind == "neumann":
+            out |= mask & (face_pressure <= floor)
+    return out
 
 
 @dataclass(frozen=True)
@@ -96,6 +115,12 @@ class Discretization:
     Fv: sp.csr_matrix  # (n_faces, n_cells): face values, q_f = Fv q + fv_wall
     fv_wall: np.ndarray
     robin: np.ndarray  # per cell, the linear boundary flux coefficient: R += -robin * q
+    # per face, the known part of the boundary flux density over the flux weight (tau/s on a stress face,
+    # k u_inf on a Robin face) and the Robin coefficient of q_0; the faces of :func:`_traction_faces`
+    # (for :meth:`cell_shear_rate`; the residual uses ``force`` and ``robin``)
+    known_flux: np.ndarray | None = None
+    robin_face: np.ndarray | None = None
+    traction: np.ndarray | None = None
 
     @classmethod
     def build(cls, problem: Problem, spec: FieldSpec | None = None) -> "Discretization":
@@ -190,10 +215,12 @@ class Discretization:
         robin_cell = np.abs(D) @ (area * robin_face)
         force = (problem.body_force * metric.force * vol if spec.velocity else np.zeros(nc)) \
             + D @ (area * known_flux)
-        return cls(problem, spec, None, metric, G, g_wall, D, n, area, vol,
-                   np.asarray(problem.pressure(coords_f), float) * np.ones(nf),
-                   np.asarray(problem.pressure(coords_c), float) * np.ones(nc),
-                   force, Gc, gc_wall, dirichlet, value, Gn, gn_wall, Fv, fv_wall, robin_cell)
+        face_pressure = np.asarray(problem.pressure(coords_f), float) * np.ones(nf)
+        cell_pressure = np.asarray(problem.pressure(coords_c), float) * np.ones(nc)
+        traction = _traction_faces(spec, mesh, names, face_pressure, cell_pressure)
+        return cls(problem, spec, None, metric, G, g_wall, D, n, area, vol, face_pressure, cell_pressure,
+                   force, Gc, gc_wall, dirichlet, value, Gn, gn_wall, Fv, fv_wall, robin_cell,
+                   known_flux, robin_face, traction)
 
     # -- geometry of the operators ---------------------------------------------------------------
 
@@ -258,11 +285,84 @@ class Discretization:
     def cell_gradient(self, q):
         return (self.Gc @ q).reshape(self.dim, -1) + self.gc_wall
 
-    def cell_shear_rate(self, q):
+    def green_gauss_shear_rate(self, q):
+        """``s |grad q|`` per cell, the Green-Gauss gradient (a linear, differentiable function of ``q``)."""
         return self.metric.stretch_cell * np.linalg.norm(self.cell_gradient(q), axis=0)
 
+    def cell_shear_rate(self, q, rheology=None):
+        """The cell shear rate ``|gd|`` of the solution ``q`` (the result's field; docs/numerics.md, "The
+        cell shear rate at a free surface or traction face").
+
+        The Green-Gauss rate (:meth:`green_gauss_shear_rate`), except in the cells of
+        :meth:`traction_cells` (a free-surface, imposed-stress or Robin face) where ``rheology`` (default:
+        the problem's law) is local. There the Green-Gauss gradient takes the face value of the traction
+        face to be the cell's, i.e. a zero normal gradient on it, and its normal component is off by a
+        grid-independent factor (0.707 in the incline's top cell: ``|gd| ~ sqrt(depth)`` under a free
+        surface; about 0.5 beside an imposed stress). The stress is smooth there (linear in depth on an
+        incline) and known on the face, so the normal part is taken from it (:meth:`traction_parts`)
+        and the rate is the root ``|gd|`` of the law's flow curve with that normal stress and the
+        Green-Gauss tangential gradient (:func:`_flow_curve_rate`). A law with fields of its own keeps
+        the Green-Gauss rate (its flux needs the fields; its equation reports its own rate,
+        :meth:`FieldEquation.cell_shear_rate`), and so does a cell where the law carries no finite rate
+        at the reconstructed stress."""
+        rate = self.green_gauss_shear_rate(q)
+        law = self.problem.rheology if rheology is None else rheology
+        cells = self.traction_cells
+        if not len(cells) or not law.local:
+            return rate
+        normal_stress, tangential_rate = self.traction_parts(q, law, cells)
+        at_stress = _flow_curve_rate(law, normal_stress, tangential_rate, self.cell_pressure[cells])
+        rate[cells] = np.where(np.isfinite(at_stress), at_stress, rate[cells])
+        return rate
+
+    @property
+    def traction_cells(self) -> np.ndarray:
+        """The cells with a face of :func:`_traction_faces` (imposed stress, Robin, free surface)."""
+        if "_traction_cells" not in self.__dict__:
+            faces = self.traction if self.traction is not None else np.zeros(self.n_faces, bool)
+            self.__dict__["_traction_cells"] = np.flatnonzero(abs(self.D) @ faces.astype(float))
+        return self.__dict__["_traction_cells"]
+
+    def traction_parts(self, q, law, cells):
+        """Per cell of ``cells``: ``|tau_n|`` [Pa], the stress along the axes normal to its traction
+        faces, and ``|gd_t|`` [1/s], the Green-Gauss shear rate along the other axes.
+
+        The stress component along axis k is the mean of the flux densities of the cell's two faces
+        normal to k (the lowest-order Raviart-Thomas reconstruction, exact for a flux linear along the
+        axis), divided by the flux weight at the centre: the known ``w (tau - k q_0)`` of the traction
+        face (0 on a free surface) and the residual's ``w eta(|gd_f|, P_f) n.g_f`` on the face opposite
+        (written ``w |tau_f| n.g_f / |gd_f|``: 0 on a rigid face of an exact law). The interpolated
+        quantity is the flux density, not the stress: in cylindrical coordinates ``r^2 tau``, constant
+        across an annulus. The tangential components are not taken from stresses: the faces normal to
+        them carry, in their own tangential gradient, the normal gradient of the cells beside the
+        traction face, defect included (their face viscosity is the residual's, docs/numerics.md)."""
+        incidence = abs(self.D).tocsr()[cells]
+        faces = np.unique(incidence.indices)
+        g = self.face_gradient(q)[:, faces]
+        mag = self.metric.stretch_face[faces] * np.linalg.norm(g, axis=0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tau = np.where(mag > 0, law.stress(mag, self.face_pressure[faces]), 0.0)
+            flux = self.metric.flux[faces] * np.where(
+                mag > 0, tau * np.einsum("kf,kf->f", self.normals[:, faces], g) / mag, 0.0)
+        at = faces[self.traction[faces]]
+        owner = abs(self.D).T.tocsr()[at].indices  # a boundary face's one cell
+        flux[self.traction[faces]] = self.metric.flux[at] * (self.known_flux[at] - self.robin_face[at] * q[owner])
+        density = np.zeros(self.n_faces)
+        density[faces] = flux
+        gradient = self.metric.stretch_cell[cells] * self.cell_gradient(q)[:, cells]
+        weight = self.metric.mass[cells] / self.metric.stretch_cell[cells]  # w/s at the centre
+        normal, tangential = np.zeros(len(cells)), np.zeros(len(cells))
+        for k in range(self.dim):
+            along = np.abs(self.normals[k]) > 0.5
+            stressed = incidence @ (self.traction & along).astype(float) > 0
+            component = 0.5 * (incidence @ (density * self.normals[k] * along)) / weight
+            normal += np.where(stressed, component, 0.0) ** 2
+            tangential += np.where(stressed, 0.0, gradient[k]) ** 2
+        return np.sqrt(normal), np.sqrt(tangential)
+
     def cell_shear_rate_jacobian(self, q) -> sp.csr_matrix:
-        """d |gd_c| / d q: the derivative of :meth:`cell_shear_rate` (zero where the gradient vanishes)."""
+        """d |gd_c| / d q of :meth:`green_gauss_shear_rate`, the cell shear rate a law with fields of its
+        own sees (:meth:`cell_shear_rate` of such a law; zero where the gradient vanishes)."""
         g = self.cell_gradient(q)
         mag = np.linalg.norm(g, axis=0)
         unit = self.metric.stretch_cell * g / np.maximum(mag, _TINY)
@@ -333,6 +433,45 @@ class Discretization:
         eta = self.face_viscosity(q, rheology, face_fields)
         spread = abs(self.Gn) @ np.abs(q) + np.abs(self.gn_wall)
         return float(np.finfo(float).eps * np.linalg.norm(abs(self.D) @ (self.areas * eta * spread)))
+
+
+# [ln 1/s] the rates the root find may try: their squares stay finite (a regularisation sqrt(|gd|^2 + eps^2)
+# overflows at 1e300 1/s and would make mu(I)'s stress there (mu_2 - mu_s) P instead of mu_2 P)
+_LN_RATES = (math.log(1e-150), math.log(1e150))
+_BISECTIONS = 64  # halvings of that bracket (about 690 wide in ln|gd|): to about 1e-16 of |gd|
+
+
+def _flow_curve_rate(law, normal_stress, tangential_rate, pressure) -> np.ndarray:
+    """``|gd| >= gd_t`` whose stress has the normal part ``tau_n``: the root of
+    ``|tau|(|gd|, P) sqrt(1 - gd_t^2/|gd|^2) = tau_n`` (the stress vector is ``|tau| gd/|gd|``), with
+    ``|tau|`` the law's flow curve as configured (its regularisation included, so that the result's
+    ``eta |gd|`` is consistent with it). The left side rises monotonically from 0 at ``|gd| = gd_t``; the
+    root is bracketed in ``ln|gd|`` between ``gd_t`` (or 1e-150 1/s) and 1e150 1/s and bisected, all
+    cells at once. Bisection rather than :func:`rheoflow.rheology.numerics.invert`, whose scipy root find
+    would import ``scipy.optimize`` on every run's path (0.2 s of start-up; tests/test_cli_conventions.py).
+    ``gd_t`` where ``tau_n = 0`` or where the curve starts at or above it (an exact yield stress not
+    exceeded), ``inf`` where no finite rate carries ``tau_n``."""
+    rate = np.array(tangential_rate, float)
+    solve = np.flatnonzero(normal_stress > 0)
+    if not len(solve):
+        return rate
+    target, P, gt = normal_stress[solve], pressure[solve], rate[solve]
+
+    def short(ln_rate):  # True where the normal stress at exp(ln_rate) is still below the target
+        total = np.exp(ln_rate)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            share = np.sqrt(np.maximum(1.0 - (gt / total) ** 2, 0.0))
+            return law.stress(total, P) * share < target  # NaN counts as reached
+
+    lo = np.log(np.maximum(gt, math.exp(_LN_RATES[0])))
+    hi = np.full(len(solve), _LN_RATES[1])
+    reached, unreachable = ~short(lo), short(hi)
+    for _ in range(_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        below = short(mid)
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    rate[solve] = np.where(reached, gt, np.where(unreachable, np.inf, np.exp(0.5 * (lo + hi))))
+    return rate
 
 
 class FluxJacobian:

@@ -60,7 +60,7 @@ def system_fields(system, x) -> dict:
     disc = system.momentum
     extra = {name: state[name] for name in system.names[1:]}
     own = [s for s in (eq.cell_shear_rate(system, state["u"]) for eq in system.equations) if s is not None]
-    shear_rate = own[0] if own else disc.cell_shear_rate(state["u"])
+    shear_rate = own[0] if own else disc.cell_shear_rate(state["u"], system.problem.rheology)
     fields = cell_fields(system.problem, disc.to_velocity(state["u"]), shear_rate, disc.cell_pressure, extra)
     return {k: from_fipy_order(v, system.problem.shape) for k, v in fields.items()}
 
