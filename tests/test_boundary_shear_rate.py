@@ -115,6 +115,24 @@ def test_heap_top_row_agrees_with_a_finer_grid_and_its_error_falls():
     assert abs(ratios[1] - 1) < 0.7 * abs(ratios[0] - 1), ratios
 
 
+def exact_heap(cells):
+    # the shipped solver section: the P1 multipliers answer (at rtol 1e-10 the exact heap falls back to
+    # FV path following, issue 20)
+    return rheoflow.run("configs/heap/jop2006_fig3.yaml", overrides=[
+        f"geometry.depth={W}", "rheology.regularization={kind: none}", f"solver.cells=[{cells[0]}, {cells[1]}]"])
+
+
+def test_exact_heap_p1_top_row_agrees_with_a_finer_grid():
+    fine = exact_heap((144, 160))
+    assert fine.attrs["exact_method"] == "multipliers"
+    for cells in ((36, 40), (72, 80)):
+        coarse = exact_heap(cells)
+        assert coarse.attrs["exact_method"] == "multipliers"
+        # measured 0.986, 0.980 (the triangles' mean before: 1.361, 1.134); against P1 288 x 320
+        # 0.984, 0.994 (benchmarks/boundary_shear_rate.py --exact-heap)
+        assert 0.95 < top_row_ratio(coarse, fine) < 1.05, cells
+
+
 def heap_problem(cells, **rheology):
     config = load_config({"geometry": {"kind": "heap", "width": W, "theta_deg": 22.6, "symmetry": True,
                                        "depth": W}, "rheology": rheology})
