@@ -123,6 +123,8 @@ class FaceFluxes:
     compatibility defect here (the 1-D route does not search on the energy: not ``variational``).
     :class:`~rheoflow.solvers.dual_mesh.DualMesh` is the 2-D one, with the same interface."""
 
+    variational = False  # the 2-D FV balance is no energy's gradient; the 1-D route does not search on one
+
     def __init__(self, disc):
         self.disc = disc
         s = strain_stretch(disc)
@@ -190,6 +192,7 @@ class ProximalSystem:
         self.op, self.law = op, law
         self.tau_y = np.maximum(law.yield_stress(op.pressure), 0.0)
         self._last = None  # (level, g, projection) of the last projection (project)
+        self._lu_level = None  # the penalty whose factorisation compatible_velocity keeps
 
     # -- the proximal map Pi and its generalised derivative ---------------------------------------
 
@@ -280,7 +283,7 @@ class ProximalSystem:
         import scipy.sparse.linalg as spla
 
         op = self.op
-        if getattr(self, "_lu_level", None) is not level.r:
+        if self._lu_level is not level.r:
             one = np.ones_like(level.r)
             K = op.jacobian(level.r, one, 0 * one, np.zeros((op.dim, len(one))))
             if isinstance(op, FaceFluxes) and op.disc.has_robin:  # the penalty's operator alone
@@ -348,6 +351,7 @@ def path_following(system, law, x0, rtol, level_rtol, max_iterations, linear, li
         x_new, sub = continuation(system, [level], x, newton, tol, tol, budget, progress)
         if rec is None:
             rec = sub
+            rec.path_eps, rec.path_error = eps * rate, math.inf  # until a level converges
         else:
             _add(rec, sub)
         if not rec.converged:
@@ -481,7 +485,7 @@ class _Updates:
         self.prox, self.law, self.rtol, self.scales, self.rec = prox, law, rtol, scales, rec
         self.max_iterations, self.linear, self.line_search, self.progress = max_iterations, linear, line_search, progress
         self.rate = law.material.shear_rate_scale
-        self.variational = getattr(prox.op, "variational", False)  # its balance is an energy's gradient
+        self.variational = prox.op.variational  # its balance is an energy's gradient
         self.loose = rtol if len(scales) == 1 or level_rtol is None else max(rtol, level_rtol)  # way-points'
         self.history = []  # Anderson mixing of the multiplier updates (Walker & Ni 2011), at the last penalty
         self.previous, self.settled, self.change = math.inf, None, math.inf

@@ -119,6 +119,10 @@ class FipySteady(Solver):
 
     Params = FipyParams
 
+    def __init__(self, params):
+        super().__init__(params)
+        self._kept = None  # (system, linear solver) of the last solve, for a re-solve on its grid (_reused)
+
     @classmethod
     def check_config(cls, config) -> None:
         """The options each route uses, and the combinations refused (:mod:`rheoflow.solvers.options`)."""
@@ -172,7 +176,7 @@ class FipySteady(Solver):
         Single-field only (a coupled system fixes its row scales at its first state). Reused, the
         system's operators and Jacobian pattern and the linear solver's fill-reducing ordering are not
         built again (heap 1000 x 1000: about 1.1 GB of transient memory for the build)."""
-        kept = getattr(self, "_kept", None)
+        kept = self._kept
         if kept is None or problem.equations:
             return None
         system, linear = kept
@@ -243,7 +247,7 @@ class FipySteady(Solver):
                  "convergence_criterion": "relative residual |R|_2 / |R(u=0)|_2 and compatibility defect "
                                           "|A r (g - d)|_2 / |R(u=0)|_2",
                  "exact_method": rec.method, "linear_solver": linear.describe(), "linear_solves": rec.linear_solves,
-                 "path_eps_per_s": getattr(rec, "path_eps", 0.0), "path_regularization_error": getattr(rec, "path_error", 0.0),
+                 "path_eps_per_s": rec.path_eps, "path_regularization_error": rec.path_error,
                  "penalty_scale": rec.penalty_scale, "multiplier_updates": rec.multiplier_updates,
                  "multiplier_newton_iterations": rec.multiplier_iterations,
                  "compatibility_defect": rec.defect if rec.defect is not None else float("nan"),

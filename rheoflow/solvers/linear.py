@@ -51,6 +51,14 @@ class LinearSolver(ABC):
     def solve(self, J, rhs) -> np.ndarray:
         """The solution; raises :class:`~rheoflow.errors.NotConvergedError` if it cannot find one."""
 
+    forcing: float | None = None
+    """The relative residual an inexact solve must reach (set by an inexact Newton), None: exact."""
+
+    def takes_forcing(self, J) -> bool:
+        """Whether this solver solves ``J`` inexactly to a :attr:`forcing` term (``cholmod_gmres``; ``auto``
+        where it chose it). Default: no (every solve is exact)."""
+        return False
+
     def solve_again(self, rhs) -> np.ndarray | None:
         """``J^-1 rhs`` with the matrix of the last :meth:`solve`, from its kept factorisation
         (``keep_last``), without factorising again; None where the solver keeps none."""

@@ -162,7 +162,7 @@ def tangent_predictor(system, linear, x, previous, law):
     h = 1e-4 * e0
     R, J = system.residual_and_jacobian(x, previous)
     dR = (system.residual(x, previous.with_eps(e0 + h)) - R) / h
-    inexact = hasattr(linear, "takes_forcing") and linear.takes_forcing(J)
+    inexact = linear.takes_forcing(J)
     if inexact:
         linear.forcing = PREDICTOR_FORCING
     try:
