@@ -2,16 +2,23 @@
 
 For each scale ``eps_k`` of a decreasing schedule (a few large steps, e.g. 1e-1, 1e-3, 1e-5, target,
 in units of sqrt(g/d)), the iteration solves ``R(x; eps_k) = 0`` from the previous level's answer.
-Intermediate levels stop at a loose tolerance (``level_rtol``), the last at ``rtol``. Convergence is
-measured by the relative residual ``|R|_2 / |R_ref|_2``, ``R_ref`` the residual of the zero velocity
-(the driving forces). Where ``rtol`` lies below the round-off floor of the residual (a moving rigid
-plug), an iteration that stalls beneath that floor ends the level as converged, and the record says so
-(:func:`stalled_at_floor`). A residual that is not finite ends the loop unconverged: no answer built
-on NaN or infinity is reported as a solution.
+Intermediate levels stop at a loose tolerance (``level_rtol``), the last at ``rtol``.
+
+When a level has converged is decided in one place, :class:`Verdict` (docs/numerics.md, "When a level
+has converged"): by the relative residual ``|R|_2 / |R_ref|_2``, ``R_ref`` the residual of the zero
+velocity (the driving forces), a scale no iterate can inflate. Where ``rtol`` lies below the
+round-off floor of the residual (a moving rigid plug), a stall beneath that floor ends the level as
+converged only if the answer is settled (:meth:`Verdict.at_floor`), and the record says so. A residual that is not finite, an iterate that grows without bound
+(:meth:`Verdict.diverging`) and successive steps whose line search could not reduce the residual end the
+level unconverged, with a message saying which: no answer built on them is reported as a solution.
+Grid sequencing (:mod:`rheoflow.solvers.sequencing`) and the exact solve
+(:mod:`rheoflow.solvers.exact`) run their levels through :func:`continuation`, so they inherit it.
 
 An iteration (Newton, Picard) is an object with ``start(x, law) -> |R|`` (prepare a level),
-``step(x, law) -> (x, |R|, linear solves)`` (one iteration), a ``unit`` ("Newton iterations") and
-``stall_reduction`` (the decrease below which an iteration at the floor counts as stalled). On a coupled
+``step(x, law) -> (x, |R|, linear solves)`` (one iteration), a ``unit`` ("Newton iterations"),
+``stall_reduction`` (the decrease below which an iteration at the floor counts as stalled) and
+``line_search_failed`` (True after a step whose line search found no decrease of its merit function:
+:class:`~rheoflow.solvers.newton.Newton`; False for an iteration without one). On a coupled
 system (a law with an extra field, ``system.coupled``) an iteration with ``predict(x, law, next_law) ->
 (x, linear solves)`` (Newton's tangent predictor) moves the answer of each level towards the next before
 it starts: there the drops of ``eps`` otherwise cost about seven damped Newton steps each (nonlocal
@@ -28,6 +35,26 @@ import numpy as np
 
 from ..errors import NotConvergedError
 
+SETTLED = 1e-6
+"""The largest relative change ``|x_k - x_k-1| / |x_k|`` of a step that stalls beneath the round-off floor
+and still ends its level converged. Where the residual is round-off, the Newton step is the measure of
+the error left (Kelley, Solving Nonlinear Equations with Newton's Method, SIAM 2003, ch. 1: an
+iteration is stopped on its step where the residual cannot be evaluated more precisely): a settled
+answer no longer moves in its sixth digit. Measured at the 71 floor stops of the test suite: at most
+2.6e-8 (a heap 36 x 40), at most 1.2e-9 in the exact route's path following; the blown-up iterate of a
+scene with no steady flow: 1.0."""
+GROWTH, GROWTH_STEPS = 10.0, 3
+"""An iterate whose norm grew by at least ``GROWTH`` at each of the last ``GROWTH_STEPS`` iterations
+while the residual ended them no lower than it began them grows without bound: the level ends
+unconverged (a saturating law on a 25 deg incline: |x| 0.32 -> 3.2e3 -> 3.5e8 -> 5.4e20, relative
+residual 0.89 -> 0.91 -> 8.0 -> 7.0). A converging iteration that moves its iterate that much lowers
+the residual on the way."""
+FAILED_SEARCHES = 2
+"""Successive steps whose line search found no decrease that end a level unconverged. One alone is
+passed: the primal-dual dual variable restarts after it and the non-monotone reference moves, and in
+the test suite every single failure (damped heap steps at 30-32.5 deg, relative residual ~1.5) was
+followed by a step whose line search succeeded; the saturating law's blow-up failed twice in a row."""
+
 
 @dataclass
 class Record:
@@ -42,16 +69,80 @@ class Record:
     floor_limited: bool = False
 
 
-def stalled_at_floor(rec, system, x, law, ref, r, r_before, reduction=0.5) -> bool:
-    """True when the residual ``r`` no longer falls (above ``reduction`` times ``r_before``: half for
-    Newton, whose steps square the residual; no decrease at all for a linearly converging Picard)
-    and lies beneath the round-off floor of the residual: the solution is as exact as the
-    arithmetic allows."""
-    rec.floor = system.residual_floor(x, law) / ref
-    if r <= rec.floor and r > reduction * r_before:
-        rec.floor_limited = True
+class Verdict:
+    """The convergence rule of one level of the continuation, judged after every iteration.
+
+    ``system`` gives the round-off floor, ``ref`` the norm of the driving forces (every residual here is
+    relative to it), ``tol`` the level's tolerance, ``reduction`` the iteration's ``stall_reduction``.
+    :meth:`first` (on the level's start) and :meth:`after` (after each iteration) return True
+    (converged), False (ended unconverged, :attr:`message` says why) or None (go on)."""
+
+    def __init__(self, rec, system, law, ref, tol, unit, reduction, x, r):
+        self.rec, self.system, self.law, self.ref, self.tol = rec, system, law, ref, tol
+        self.unit, self.reduction = unit, reduction
+        self.start = r  # the level's first residual: no answer above it is excused by the floor
+        self.residuals, self.norms = [r], [float(np.linalg.norm(x))]
+        self.message = ""
+        self.failed_searches = 0
+
+    def first(self, r) -> bool | None:
+        """The verdict on the level's start, of relative residual ``r``."""
+        if not math.isfinite(r):
+            self.message = f"non-finite residual ({r}) after {self.rec.iterations} {self.unit}"
+            return False
+        return True if r <= self.tol else None
+
+    def after(self, x, x_before, r, searched_out) -> bool | None:
+        """The verdict on the iterate ``x`` (from ``x_before``) of relative residual ``r``; ``searched_out``:
+        the step's line search found no decrease."""
+        self.residuals.append(r)
+        self.norms.append(float(np.linalg.norm(x)))
+        if not math.isfinite(r) or r <= self.tol:
+            return self.first(r)
+        if self.diverging():
+            return False
+        if self.at_floor(x, x_before, searched_out):
+            return True
+        self.failed_searches = self.failed_searches + 1 if searched_out else 0
+        if self.failed_searches >= FAILED_SEARCHES:
+            self.message = (f"the line search found no step that reduces the residual ({r:.2e}) at "
+                            f"{self.failed_searches} successive {self.unit}")
+            return False
+        return None
+
+    def diverging(self) -> bool:
+        """True where the iterate's norm grew by ``GROWTH`` or more at each of the last ``GROWTH_STEPS``
+        iterations while the residual ended them no lower than it began them (it may fluctuate on the
+        way: a blown-up iterate's does)."""
+        n, r = self.norms[-GROWTH_STEPS - 1:], self.residuals[-GROWTH_STEPS - 1:]
+        if len(n) <= GROWTH_STEPS or not all(a > 0 and b >= GROWTH * a for a, b in zip(n, n[1:])) or \
+                r[-1] < r[0]:
+            return False
+        self.message = (f"the iterate grows without bound (its norm {n[0]:.2e} -> {n[-1]:.2e} over the last "
+                        f"{GROWTH_STEPS} {self.unit}, relative residual {r[0]:.2e} -> {r[-1]:.2e}): these "
+                        f"physics may have no steady solution")
         return True
-    return False
+
+    def at_floor(self, x, x_before, searched_out) -> bool:
+        """True where the residual is as small as the arithmetic allows and the answer is settled. The
+        residual no longer falls (above ``reduction`` times the last: half for Newton, whose steps
+        square it; no decrease at all for a linearly converging Picard) and lies beneath the round-off
+        floor; and, since that floor grows with |x| (a blown-up iterate lies beneath its own), also:
+        the residual is not above the level's start and did not rise at each of the last two
+        iterations, the step's line search succeeded, and the step changed the iterate by at most
+        ``SETTLED`` of its norm. No bound on the floor itself: the exact route's path following stops
+        its levels at floors of 0.01 to 31 times the driving forces (eps 1e-15 sqrt(g/d), Bingham film
+        100 to 1600 cells), on settled iterates that the multiplier updates then take as their start."""
+        r, before = self.residuals[-1], self.residuals[-2]
+        self.rec.floor = floor = self.system.residual_floor(x, self.law) / self.ref
+        if not (r <= floor and r > self.reduction * before):
+            return False
+        rising = len(self.residuals) > 2 and r > before > self.residuals[-3]
+        moved = float(np.linalg.norm(x - x_before))
+        if r > self.start or rising or searched_out or moved > SETTLED * self.norms[-1]:
+            return False
+        self.rec.floor_limited = True
+        return True
 
 
 def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
@@ -63,31 +154,18 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
     predict = getattr(iteration, "predict", None) if getattr(system, "coupled", False) else None
     for k, law in enumerate(levels):
         tol = rtol if k == len(levels) - 1 else max(rtol, level_rtol)
+        report = (lambda r, rec, k=k, tol=tol: progress(k, len(levels), r, tol, rec)) if progress else None
         try:
             if k > 0 and predict is not None:
                 x, solves = predict(x, levels[k - 1], law)
                 rec.linear_solves += solves
             if hasattr(iteration, "goal"):
                 iteration.goal = tol * ref
-            r = iteration.start(x, law) / ref
-            while r > tol or not math.isfinite(r):
-                if not math.isfinite(r):
-                    rec.message = f"non-finite residual ({r}) after {rec.iterations} {iteration.unit}"
-                    return x, rec
-                if rec.iterations >= max_iterations:
-                    rec.message = f"no convergence in {max_iterations} {iteration.unit} (residual {r:.2e})"
-                    return x, rec
-                x, r_abs, solves = iteration.step(x, law)
-                r, r_before = r_abs / ref, r
-                rec.iterations += 1
-                rec.linear_solves += solves
-                rec.history.append(r)
-                if progress:
-                    progress(k, len(levels), r, tol, rec)
-                if r > tol and stalled_at_floor(rec, system, x, law, ref, r, r_before, iteration.stall_reduction):
-                    break
+            x, converged = _level(system, law, x, iteration, rec, ref, tol, max_iterations, report)
         except NotConvergedError as exc:  # a linear solver that gave up
             rec.message = str(exc)
+            return x, rec
+        if not converged:
             return x, rec
     if not np.all(np.isfinite(x)):
         rec.message = "the iteration produced non-finite values"
@@ -95,3 +173,29 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
     rec.converged = True
     rec.floor = system.residual_floor(x, levels[-1]) / ref
     return x, rec
+
+
+def _level(system, law, x, iteration, rec, ref, tol, max_iterations, report):
+    """Iterate on one level until its :class:`Verdict` is given; returns ``(x, converged)``, the reason in
+    ``rec.message`` where not."""
+    r = iteration.start(x, law) / ref
+    verdict = Verdict(rec, system, law, ref, tol, iteration.unit, iteration.stall_reduction, x, r)
+    done = verdict.first(r)
+    while done is None:
+        if rec.iterations >= max_iterations:
+            verdict.message = f"no convergence in {max_iterations} {iteration.unit} (residual {r:.2e})"
+            done = False
+            break
+        x_before = x
+        x, r_abs, solves = iteration.step(x, law)
+        r = r_abs / ref
+        rec.iterations += 1
+        rec.linear_solves += solves
+        rec.history.append(r)
+        if report:
+            report(r, rec)
+        # exact.EnergyNewton declares no line_search_failed yet (its search ends at alpha < 1e-8)
+        done = verdict.after(x, x_before, r, getattr(iteration, "line_search_failed", False))
+    if not done:
+        rec.message = verdict.message
+    return x, done

@@ -43,6 +43,9 @@ class Newton:
 
     unit = "Newton iterations"
     stall_reduction = 0.5
+    line_search_failed = False
+    """True after a step whose line search reached ``alpha < 1e-6`` without the Armijo decrease: the
+    continuation ends the level unconverged (:class:`rheoflow.solvers.continuation.Verdict`)."""
     GAMMA = 0.9  # Eisenstat-Walker forcing terms, for linear solvers that accept one (forcing)
     ETA_MAX = 1e-2  # heap 576 x 640: the exact solves' step counts (0.1: one more on the finest grid, same time)
 
@@ -128,6 +131,7 @@ class Newton:
             self.elimination = LocalElimination(self.system, self.linearization)
 
     def step(self, x, law):
+        self.line_search_failed = False
         if self.elimination is not None and len(self.recent) > 1:
             # |R| before it stays the reference of this step's tests: elimination and step are one iteration
             x = self.elimination.run(self, x, law)
@@ -152,7 +156,10 @@ class Newton:
             solves += 1
         while True:
             trial, r_trial = self._trial(x, dx, alpha, law)
-            if not self.line_search or r_trial <= (1 - 1e-4 * alpha) * r_merit or alpha < 1e-6:
+            if not self.line_search or r_trial <= (1 - 1e-4 * alpha) * r_merit:
+                break
+            if alpha < 1e-6:  # no decrease along dx: the step is taken, and the continuation told
+                self.line_search_failed = True
                 break
             alpha *= 0.5
         return self._accept(trial, dx, alpha, law, solves)

@@ -25,6 +25,7 @@ class Picard:
 
     unit = "Picard sweeps"
     stall_reduction = 1.0  # linear convergence: at the floor, any sweep that does not decrease stalls
+    line_search_failed = False  # no line search: a sweep is always taken whole
 
     def __init__(self, system):
         fp = _fipy.fipy()
