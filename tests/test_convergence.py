@@ -189,3 +189,21 @@ def test_a_moving_plug_still_converges_to_its_round_off_floor(cells):
     assert result.attrs["message"] == "converged to the round-off floor of the residual, above rtol"
     assert result.residual <= result.attrs["residual_floor"]
     assert result.diagnostics["l2_error"] < 1e-4 and math.isfinite(result.diagnostics["flow_rate"])
+
+
+def test_the_exact_route_still_stops_on_settled_levels_whose_floor_is_near_the_driving_forces():
+    # 1-D exact Bingham film at 800 cells: the path following's last levels (eps down to 1e-15 sqrt(g/d))
+    # stall beneath floors of the order of the forces on settled iterates; a bound on the floor ended them
+    rho, g, theta, h, tau_y = 0.6 * 2500.0, 9.81, math.radians(25.0), 0.01, 20.0
+    f = rho * g * math.sin(theta)
+    result = rheoflow.run({"rheology": {"model": "bingham", "yield_stress": tau_y, "plastic_viscosity": 1.0,
+                                        "regularization": {"kind": "none"}},
+                           "geometry": {"kind": "inclined_plane", "theta_deg": 25.0, "depth": h},
+                           "solver": {"cells": 800}})
+    assert result.converged and result.attrs["exact_method"] == "multipliers"
+    assert result.attrs["residual_floor"] > 0.1
+    z = result.mesh["z"]
+    zc = np.minimum(z, h - tau_y / f)
+    film = f / 2 * (2 * (h - tau_y / f) * zc - zc**2)  # parabola below the plug, rigid plug above
+    # second order: 2.6e-5 at 160 cells (test_exact_yield.py), so about 1e-6 at 800
+    assert np.linalg.norm(result.u - film) / np.linalg.norm(film) < 2e-6
