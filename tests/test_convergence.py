@@ -128,21 +128,43 @@ def test_a_residual_still_halving_beneath_the_floor_goes_on():
 
 
 def test_an_iterate_that_still_moves_is_not_excused_by_the_floor():
-    moving = [1.0, 2.0, 2.0 * (1 + 10 * SETTLED)]
+    moving = [1.0, 2.0, 2.0 * (1 + 2 * SETTLED)]
     answer, _, rec = judge(1e-6, [1.0, 3e-7, 2.9e-7], moving)
     assert answer is None and not rec.floor_limited
 
 
+class GrowingFloor:
+    """A system whose round-off floor grows with |x| (1e-3 |x|, as a moving plug's does)."""
+
+    def residual_floor(self, x, law):
+        return 1e-3 * float(np.linalg.norm(x))
+
+
 def test_a_residual_above_the_level_start_is_not_excused_by_the_floor():
-    # beneath a floor of 25 (a blown-up iterate's) but above where the level began
-    answer, _, rec = judge(25.0, [1.0, 6.0, 5.9], PLUG)
-    assert answer is None and not rec.floor_limited
+    # beneath the floor of the iterate (a blown-up iterate's: 25) but above where the level began, at rest
+    rec = Record()
+    verdict = Verdict(rec, GrowingFloor(), None, 1.0, 1e-12, "Newton iterations", 0.5, np.zeros(1), 1.0)
+    assert verdict.after(np.array([2.5e4]), np.array([2.5e4 * (1 - 1e-12)]), 6.0, False) is None
+    assert verdict.after(np.array([2.5e4]), np.array([2.5e4 * (1 - 1e-12)]), 5.9, False) is None
+    assert not rec.floor_limited and rec.floor == 25.0
+
+
+def test_a_level_that_starts_beneath_its_floor_may_stall_above_its_start():
+    # a multiplier update from a settled answer: the start is round-off already, so is what follows
+    answer, _, rec = judge(1e-6, [4.0e-8, 1e-7, 9e-8], PLUG)
+    assert answer is True and rec.floor_limited
 
 
 def test_a_residual_that_rose_twice_is_not_excused_by_the_floor():
     # the second step still moves the iterate (not excused), the third is settled but the residual rose twice
-    answer, _, rec = judge(1e-6, [1.0, 1e-7, 1.5e-7, 2e-7], [1.0, 2.0, 2.5, 2.5 + 1e-13])
+    # to more than twice where it was
+    answer, _, rec = judge(1e-6, [1.0, 1e-7, 1.5e-7, 2.1e-7], [1.0, 2.0, 2.5, 2.5 + 1e-13])
     assert answer is None and not rec.floor_limited
+
+
+def test_round_off_scatter_beneath_the_floor_is_not_a_rising_residual():
+    answer, _, rec = judge(1e-6, [1.0, 1e-7, 1.5e-7, 1.9e-7], [1.0, 2.0, 2.5, 2.5 + 1e-13])
+    assert answer is True and rec.floor_limited
 
 
 def test_a_failed_line_search_is_not_excused_and_two_in_a_row_end_the_level():

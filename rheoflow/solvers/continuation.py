@@ -8,9 +8,10 @@ When a level has converged is decided in one place, :class:`Verdict` (docs/numer
 has converged"): by the relative residual ``|R|_2 / |R_ref|_2``, ``R_ref`` the residual of the zero
 velocity (the driving forces), a scale no iterate can inflate. Where ``rtol`` lies below the
 round-off floor of the residual (a moving rigid plug), a stall beneath that floor ends the level as
-converged only if the answer is settled (:meth:`Verdict.at_floor`), and the record says so. A residual that is not finite, an iterate that grows without bound
-(:meth:`Verdict.diverging`) and successive steps whose line search could not reduce the residual end the
-level unconverged, with a message saying which: no answer built on them is reported as a solution.
+converged only if the answer is settled (:meth:`Verdict.at_floor`), and the record says so. A residual
+that is not finite, an iterate that grows without bound (:meth:`Verdict.diverging`) and successive
+steps whose line search could not reduce the residual end the level unconverged, with a message saying
+which: no answer built on them is reported as a solution.
 Grid sequencing (:mod:`rheoflow.solvers.sequencing`) and the exact solve
 (:mod:`rheoflow.solvers.exact`) run their levels through :func:`continuation`, so they inherit it.
 
@@ -35,14 +36,17 @@ import numpy as np
 
 from ..errors import NotConvergedError
 
-SETTLED = 1e-6
+SETTLED = 1e-3
 """The largest relative change ``|x_k - x_k-1| / |x_k|`` of a step that stalls beneath the round-off floor
 and still ends its level converged. Where the residual is round-off, the Newton step is the measure of
 the error left (Kelley, Solving Nonlinear Equations with Newton's Method, SIAM 2003, ch. 1: an
-iteration is stopped on its step where the residual cannot be evaluated more precisely): a settled
-answer no longer moves in its sixth digit. Measured at the 71 floor stops of the test suite: at most
-2.6e-8 (a heap 36 x 40), at most 1.2e-9 in the exact route's path following; the blown-up iterate of a
-scene with no steady flow: 1.0."""
+iteration is stopped on its step where the residual cannot be evaluated more precisely), and a blown-up
+iterate's steps are as large as itself. Set halfway, on a log scale, between the two measured: at the
+71 floor stops of the test suite at most 2.6e-8 (a heap 36 x 40), in the exact route's multiplier
+updates on the dual mesh up to 1.9e-6 (heap 36 x 40 at 32.5 deg, rtol 1e-10: the penalised problem's
+iterate jitters at its floor); the blown-up iterate of a scene with no steady flow: 1.0. At 1e-6 some
+dual-mesh stalls were refused until a step happened to fall below it (heap at 32.5 deg, rtol 1e-10:
+Q* moved by 1.3e-7 at random)."""
 GROWTH, GROWTH_STEPS = 10.0, 3
 """An iterate whose norm grew by at least ``GROWTH`` at each of the last ``GROWTH_STEPS`` iterations
 while the residual ended them no lower than it began them grows without bound: the level ends
@@ -80,7 +84,8 @@ class Verdict:
     def __init__(self, rec, system, law, ref, tol, unit, reduction, x, r):
         self.rec, self.system, self.law, self.ref, self.tol = rec, system, law, ref, tol
         self.unit, self.reduction = unit, reduction
-        self.start = r  # the level's first residual: no answer above it is excused by the floor
+        self.start = r  # the level's first residual: no answer above it is excused by the floor ...
+        self.start_floor = system.residual_floor(x, law) / ref  # ... unless it lay beneath its own floor
         self.residuals, self.norms = [r], [float(np.linalg.norm(x))]
         self.message = ""
         self.failed_searches = 0
@@ -128,18 +133,23 @@ class Verdict:
         residual no longer falls (above ``reduction`` times the last: half for Newton, whose steps
         square it; no decrease at all for a linearly converging Picard) and lies beneath the round-off
         floor; and, since that floor grows with |x| (a blown-up iterate lies beneath its own), also:
-        the residual is not above the level's start and did not rise at each of the last two
-        iterations, the step's line search succeeded, and the step changed the iterate by at most
-        ``SETTLED`` of its norm. No bound on the floor itself: the exact route's path following stops
-        its levels at floors of 0.01 to 31 times the driving forces (eps 1e-15 sqrt(g/d), Bingham film
-        100 to 1600 cells), on settled iterates that the multiplier updates then take as their start."""
+        the residual is not above the level's start (where that start lay above the floor), did not
+        rise at each of the last two iterations to more than twice where it was, the step's line
+        search succeeded, and the step changed the iterate by at most ``SETTLED`` of its norm. No bound
+        on the floor itself: the exact route's path following stops its levels at floors of 0.01 to 31
+        times the driving forces (eps 1e-15 sqrt(g/d), Bingham film 100 to 1600 cells), on settled
+        iterates that the multiplier updates then take as their start."""
         r, before = self.residuals[-1], self.residuals[-2]
         self.rec.floor = floor = self.system.residual_floor(x, self.law) / self.ref
         if not (r <= floor and r > self.reduction * before):
             return False
-        rising = len(self.residuals) > 2 and r > before > self.residuals[-3]
+        # rose twice in a row to more than twice where it was: a trend, not round-off's scatter
+        rising = len(self.residuals) > 2 and r > before > self.residuals[-3] and r > 2 * self.residuals[-3]
+        # above a start that was itself above the floor (a level that starts beneath the floor, e.g. a
+        # multiplier update from a settled answer, has nothing better to return to)
+        above_start = self.start < r and self.start > self.start_floor
         moved = float(np.linalg.norm(x - x_before))
-        if r > self.start or rising or searched_out or moved > SETTLED * self.norms[-1]:
+        if above_start or rising or searched_out or moved > SETTLED * self.norms[-1]:
             return False
         self.rec.floor_limited = True
         return True
