@@ -169,3 +169,65 @@ def test_auto_sizes_its_banded_solver_on_every_grid_of_a_sequence():
     sequenced = rheoflow.run({**base, "solver": {**base["solver"], "sequencing": True, "sequencing_coarsest": 4}})
     assert direct.converged and sequenced.converged and sequenced.attrs["sequencing"] != "off"
     assert np.max(np.abs(sequenced.u - direct.u)) <= 1e-6 * np.max(np.abs(direct.u))
+
+
+class _Law:  # a level of the toy continuation: its eps and the answer there, log10(eps)
+    def __init__(self, eps):
+        self.regularization = type("Reg", (), {"eps": eps})()
+
+    def with_eps(self, eps):
+        return _Law(eps)
+
+
+class _Toy:
+    """R(x; eps) = x - log10(eps); the iteration reaches the answer of a level only from within 1 of it
+    (a step too large in eps stalls, as NGF's Newton does on the fine split-bottom cell)."""
+
+    coupled = False
+    unit, stall_reduction, stall_window, line_search_failed = "steps", 0.5, 3, False
+
+    def residual(self, x, law):
+        return np.array([x[0] - np.log10(law.regularization.eps)])
+
+    def reference_norm(self, law):
+        return 1.0
+
+    def residual_floor(self, x, law):
+        return 0.0
+
+    def start(self, x, law):
+        return abs(self.residual(x, law)[0])
+
+    def step(self, x, law):
+        r = self.residual(x, law)[0]
+        x = x - r if abs(r) <= 1 else x.copy()
+        return x, abs(self.residual(x, law)[0]), 1
+
+    def restart(self, x, law):
+        self.restarted = law.regularization.eps
+
+
+def test_a_stalling_continuation_level_is_replaced_by_half_steps_from_the_last_converged_answer():
+    from rheoflow.solvers.continuation import continuation
+    from rheoflow.solvers.routes import halfway
+
+    toy = _Toy()
+    levels = [_Law(1e-1), _Law(1e-5)]
+    plain_x, plain = continuation(toy, levels, np.array([-1.0]), toy, 1e-12, 1e-12, 50)
+    assert not plain.converged and "no convergence in 50" in plain.message  # without step control
+    x, rec = continuation(toy, levels, np.array([-1.0]), toy, 1e-12, 1e-12, 50, between=halfway)
+    assert rec.converged and x[0] == pytest.approx(-5.0)
+    inserted = [law.regularization.eps for law in rec.inserted]
+    assert inserted == pytest.approx([1e-3, 1e-2, 1e-4])  # halfway, then halfway again where still too far
+    assert toy.restarted == pytest.approx(1e-3)  # the last retry: from the converged 1e-3 answer
+
+
+@pytest.mark.slow
+def test_ngf_on_the_split_bottom_cell_converges_on_grids_twice_as_fine():
+    """Issue 20: 192 x 64 (twice the study's NGF grid both ways) stalled at 200 Newton iterations with the
+    hundredfold steps in eps; the step control halves the step that stalls (measured: 43 iterations, one
+    level put in at 1e-4 sqrt(g/d)); 384 x 128 converges too (40, 112 s: benchmarks, not here)."""
+    r = rheoflow.run("configs/split_bottom/mu_i_fenistein.yaml",
+                     ["rheology={model: nonlocal_fluidity}", "solver.cells=[192, 64]"])
+    assert r.converged and len(r.attrs["continuation_inserted"]) >= 1
+    assert 0.085 < r.diagnostics["band_centre"] < 0.095 and 0.004 < r.diagnostics["band_width"] < 0.008

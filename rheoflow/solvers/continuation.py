@@ -25,7 +25,9 @@ system (a law with an extra field, ``system.coupled``) an iteration with ``predi
 it starts: there the drops of ``eps`` otherwise cost about seven damped Newton steps each (nonlocal
 fluidity on the heap 36 x 80: 34 iterations without, 16 and 2 predictor solves with, the predictor's with
 the factors of the level's last step). Single-field
-systems start each level from the last answer, as measured fastest for them.
+systems start each level from the last answer, as measured fastest for them. Where the caller gives
+the law between two levels, a level whose residual stalls is replaced by two half steps in log eps, from
+the last converged answer (the iteration's ``restart(x, law)`` forgets the given-up level's state).
 """
 from __future__ import annotations
 
@@ -71,6 +73,7 @@ class Record:
     message: str = ""
     floor: float = 0.0  # relative residual round-off can produce, at the end
     floor_limited: bool = False
+    inserted: list = field(default_factory=list)  # levels the step control put in between (refine)
 
 
 class Verdict:
@@ -156,27 +159,49 @@ class Verdict:
 
 
 def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
-                 progress=None) -> tuple[np.ndarray, Record]:
+                 progress=None, between=None) -> tuple[np.ndarray, Record]:
     """Solve on each rheology of ``levels`` in turn (the last is the target) with ``iteration``.
-    ``progress(level, levels, residual, tolerance, record)`` is called after every iteration."""
+    ``progress(level, levels, residual, tolerance, record, law)`` is called after every iteration.
+
+    With ``between(law_a, law_b) -> law`` (the law halfway from one level to the next, in log eps) the
+    step is controlled: a level after the first whose residual stalls (:data:`STALL_WINDOW`) is given
+    up (the iteration's ``stall_window``: Newton's; None for Picard, which converges linearly), the
+    iteration goes back to the last converged answer and a level halfway is put in before it (at most
+    :data:`REFINEMENTS` times in all); ``record.inserted`` lists them (docs/numerics.md,
+    "Continuation step control")."""
     rec = Record()
+    levels = list(levels)
     ref = system.reference_norm(levels[0])
     predict = getattr(iteration, "predict", None) if getattr(system, "coupled", False) else None
-    for k, law in enumerate(levels):
+    k, done_x = 0, x
+    while k < len(levels):
+        law = levels[k]
         tol = rtol if k == len(levels) - 1 else max(rtol, level_rtol)
-        report = (lambda r, rec, k=k, tol=tol: progress(k, len(levels), r, tol, rec)) if progress else None
+        report = (lambda r, rec, k=k, tol=tol, n=len(levels), law=law: progress(k, n, r, tol, rec, law)) \
+            if progress else None
+        window = iteration.stall_window if between is not None and k > 0 and len(rec.inserted) < REFINEMENTS \
+            else None
         try:
             if k > 0 and predict is not None:
                 x, solves = predict(x, levels[k - 1], law)
                 rec.linear_solves += solves
             if hasattr(iteration, "goal"):
                 iteration.goal = tol * ref
-            x, converged = _level(system, law, x, iteration, rec, ref, tol, max_iterations, report)
+            x, converged = _level(system, law, x, iteration, rec, ref, tol, max_iterations, report, window)
         except NotConvergedError as exc:  # a linear solver that gave up
             rec.message = str(exc)
             return x, rec
+        if not converged and window and rec.message.startswith(STALLED):
+            middle = between(levels[k - 1], law)
+            levels.insert(k, middle)
+            rec.inserted.append(middle)
+            rec.message = ""
+            x = done_x  # from the last converged level's answer, and its state (iteration.restart)
+            iteration.restart(x, levels[k - 1])
+            continue
         if not converged:
             return x, rec
+        done_x, k = x, k + 1
     if not np.all(np.isfinite(x)):
         rec.message = "the iteration produced non-finite values"
         return x, rec
@@ -185,9 +210,17 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
     return x, rec
 
 
-def _level(system, law, x, iteration, rec, ref, tol, max_iterations, report):
+REFINEMENTS = 6
+"""Levels the step control may put in, in all (a hundredfold step halved three times is 1.8-fold)."""
+STALLED = "stalled"
+
+
+def _level(system, law, x, iteration, rec, ref, tol, max_iterations, report, window=None):
     """Iterate on one level until its :class:`Verdict` is given; returns ``(x, converged)``, the reason in
-    ``rec.message`` where not."""
+    ``rec.message`` where not. With ``window``, a level whose best residual has not halved over the last
+    ``window`` iterations ends too (:data:`STALLED`, for the step control of :func:`continuation`): the
+    best, not the last, since across a non-smooth regularisation's kink (the cap) the residual rises and
+    plateaus for some steps on its way down.""" 
     r = iteration.start(x, law) / ref
     verdict = Verdict(rec, system, law, ref, tol, iteration.unit, iteration.stall_reduction, x, r)
     done = verdict.first(r)
@@ -206,6 +239,11 @@ def _level(system, law, x, iteration, rec, ref, tol, max_iterations, report):
             report(r, rec)
         # exact.EnergyNewton declares no line_search_failed yet (its search ends at alpha < 1e-8)
         done = verdict.after(x, x_before, r, getattr(iteration, "line_search_failed", False))
+        seen = verdict.residuals
+        if done is None and window and len(seen) > window and min(seen[-window:]) > 0.5 * min(seen[:-window]):
+            verdict.message = (f"{STALLED}: the level's best residual fell less than half in {window} "
+                               f"{iteration.unit} ({min(seen):.2e})")
+            done = False
     if not done:
         rec.message = verdict.message
     return x, done

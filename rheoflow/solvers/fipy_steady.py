@@ -210,14 +210,18 @@ class FipySteady(Solver):
         x0 = route.prepare(x0, previous if warm else None, law)
         with ProgressBar(len(levels), label=f"rheoflow {p.strategy}",
                          enabled=None if p.progress else False) as bar:
-            system, x, rec, grids = route.run(levels, x0, initial is not None, _reporter(bar, scales))
+            system, x, rec, grids = route.run(levels, x0, initial is not None,
+                                              _reporter(bar, problem.material.shear_rate_scale if scales else None))
         settings = route.settings(system, grids, rec)  # after the solve: an automatic choice names what it used
         self._kept = route.kept
         result = build_result(system, x, rec, {
             "solver": self.name, "strategy": p.strategy, "discretization": p.discretization, "rtol": p.rtol,
             "level_rtol": p.level_rtol,
             "convergence_criterion": "relative residual |R|_2 / |R(u=0)|_2", **settings,
-            "continuation_scales": np.asarray(scales, float), "residual_floor": rec.floor,
+            "continuation_scales": np.asarray(scales, float),
+            "continuation_inserted": np.asarray([lv.regularization.eps / problem.material.shear_rate_scale
+                                                 for lv in rec.inserted], float),
+            "residual_floor": rec.floor,
             "message": rec.message or ("converged to the round-off floor of the residual, above rtol"
                                        if rec.floor_limited else "converged")})
         result.wall_time_s = time.perf_counter() - start
@@ -238,7 +242,7 @@ class FipySteady(Solver):
         linear = linear_solver(p.linear_solver)
         with ProgressBar(1, label="rheoflow exact", enabled=None if p.progress else False) as bar:
             u, lam, strain, rec = solve_exact(system, law, x0, p.rtol, p.level_rtol, p.max_iterations or 200,
-                                              linear, p.line_search, progress=_reporter(bar, []),
+                                              linear, p.line_search, progress=_reporter(bar),
                                               discretization=p.discretization)
         fields = exact_cell_fields(problem, disc, u, lam, strain, p.discretization)
         message = rec.message or "converged"
@@ -268,10 +272,15 @@ class FipySteady(Solver):
         return result
 
 
-def _reporter(bar, scales):
-    """Progress of a continuation: level k of n, and within it the residual's way down, on a log scale."""
-    def report(k, n, r, tol, rec):
+def _reporter(bar, rate=None):
+    """Progress of a continuation: level k of n (n grows where the step control puts levels in; the bar
+    never goes back), and within it the residual's way down, on a log scale; the level's eps in units
+    of ``rate`` = sqrt(g/d) where given."""
+    shown = [0.0]
+
+    def report(k, n, r, tol, rec, law):
         done = min(1.0, max(0.0, math.log10(max(r, 1e-300)) / math.log10(tol))) if tol < 1 else 1.0
-        eps = f"eps {scales[k]:.0e} sqrt(g/d), " if scales else ""
-        bar.update(k + done, f"level {k + 1}/{n} ({eps}iteration {rec.iterations}, residual {r:.1e})")
+        shown[0] = max(shown[0], bar.total * (k + done) / n)
+        eps = f"eps {law.regularization.eps / rate:.0e} sqrt(g/d), " if rate else ""
+        bar.update(shown[0], f"level {k + 1}/{n} ({eps}iteration {rec.iterations}, residual {r:.1e})")
     return report

@@ -42,6 +42,12 @@ class Newton:
 
     unit = "Newton iterations"
     stall_reduction = 0.5
+    stall_window = 25
+    """Iterations over which a level's best residual must fall by half where the continuation controls
+    its step: where it does not, the step in eps was too large (NGF on the split-bottom cell 192 x 64: the
+    level at 1e-5 sqrt(g/d) after 1e-3 sat at 0.05-0.13 of the forces for 188 Newton iterations). Across
+    the cap's kink (Bingham film, 1600 cells) the best residual halves every 10-20 steps: 10 cut those
+    levels down for nothing."""
     line_search_failed = False
     """True after a step whose line search reached ``alpha < 1e-6`` without the Armijo decrease: the
     continuation ends the level unconverged (:class:`rheoflow.solvers.continuation.Verdict`)."""
@@ -79,6 +85,15 @@ class Newton:
         self.eta = None
         self.alpha = 1.0 if self.near else 0.0  # no full step yet: the first is solved exactly
         return r
+
+    def restart(self, x, law) -> None:
+        """Back to ``x``, the converged answer of ``law``, after a level the continuation's step control
+        gave up: the linearisation's dual variable from it, and the residual and Jacobian there (which
+        the tangent predictor reads)."""
+        if self.linearization is not None:
+            self.linearization.warm(x, law)
+        self.R, self.J = self._linearize(x, law)
+        self.stepped = False
 
     def carry(self, coarse: "Newton", source, target, law) -> None:
         """Start from the state of ``coarse``, the iteration that solved ``law`` on the coarser grid of

@@ -25,6 +25,7 @@ class Picard:
 
     unit = "Picard sweeps"
     stall_reduction = 1.0  # linear convergence: at the floor, any sweep that does not decrease stalls
+    stall_window = None  # nor is a slow sweep a sign of too large a step in eps (no step control)
     line_search_failed = False  # no line search: a sweep is always taken whole
 
     def __init__(self, system):
@@ -40,6 +41,10 @@ class Picard:
         source = fp.CellVariable(mesh=mesh, value=disc.force / disc.volumes)
         self.equation = fp.DiffusionTerm(coeff=self.coeff) + source
         self.lu = fp.LinearLUSolver(tolerance=1e-15, iterations=10)
+
+    def restart(self, x, law) -> None:
+        """Nothing to forget after a level given up (the continuation's step control): a sweep depends on
+        its iterate alone."""
 
     def start(self, x, law) -> float:
         return float(np.linalg.norm(self.system.residual(x, law)))

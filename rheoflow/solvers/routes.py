@@ -6,6 +6,8 @@ solve (``rheology.regularization.kind: none``) is :mod:`rheoflow.solvers.exact`.
 """
 from __future__ import annotations
 
+import math
+
 from ..errors import ConfigError
 from .base import linear_solver
 from .continuation import continuation
@@ -33,7 +35,7 @@ class Route:
     def run(self, levels, x0, started, progress):
         p = self.p
         x, rec = continuation(self.system, levels, x0, self.iteration, p.rtol, p.level_rtol, self.max_iterations,
-                              progress=progress)
+                              progress=progress, between=halfway)
         return self.system, x, rec, []
 
 
@@ -98,7 +100,7 @@ class NewtonRoute(Route):
             return super().run(levels, x0, started, progress)
         p = self.p
         return sequenced(self.problem, levels, x0 if started else None, self._grid, p.rtol, self.max_iterations,
-                         p.sequencing_coarsest, 8, p.level_rtol, progress=progress)
+                         p.sequencing_coarsest, 8, p.level_rtol, progress=progress, between=halfway)
 
     def settings(self, system, grids, rec) -> dict:
         rec.linear_solves += int(self.predicted)  # the predictor's solve
@@ -133,6 +135,12 @@ class PicardRoute(Route):
         from .picard import LINEAR_SOLVER
 
         return {"linear_solver": LINEAR_SOLVER, "sequencing": sequence_text(grids)}
+
+
+def halfway(law, next_law):
+    """The law halfway in log eps from one continuation level to the next (the step control of
+    :func:`~rheoflow.solvers.continuation.continuation`)."""
+    return law.with_eps(math.sqrt(law.regularization.eps * next_law.regularization.eps))
 
 
 def sequence_text(grids) -> str:

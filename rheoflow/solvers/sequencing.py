@@ -110,13 +110,13 @@ def interpolate_faces(w: np.ndarray, source: Problem, target: Problem) -> np.nda
 
 
 def sequenced(problem: Problem, levels, x0, make, rtol, max_iterations, coarsest, max_grids,
-              level_rtol, progress=None):
+              level_rtol, progress=None, between=None):
     """Solve ``problem`` by nested iteration; returns ``(system, x, record, grids)``.
 
     ``make(problem) -> (system, iteration)`` builds the discrete system and its nonlinear iteration on
     one grid. ``x0`` (unknowns on the finest grid, or None) is carried down to the coarsest grid,
     where the whole continuation ``levels`` runs; every finer grid then solves at ``levels[-1]`` from
-    the interpolated answer. ``grids`` lists, finest last, each grid's shape, Newton iterations,
+    the interpolated answer (with ``between``, its step controlled: :func:`continuation`). ``grids`` lists, finest last, each grid's shape, Newton iterations,
     linear solves and local Newton steps (``local``: :mod:`rheoflow.solvers.elimination`)."""
     problems = hierarchy(problem, coarsest, max_grids)[::-1]  # coarsest first
     system, iteration = make(problems[0])
@@ -132,9 +132,9 @@ def sequenced(problem: Problem, levels, x0, make, rtol, max_iterations, coarsest
                 iteration.carry(coarse, problems[k - 1], p, levels[-1])
         run = levels if k == 0 else levels[-1:]  # measured: redoing the last two levels costs more
         report = progress if k == 0 or progress is None else \
-            (lambda _k, _n, r, tol, rec: progress(len(levels) - 1, len(levels), r, tol, rec))
+            (lambda _k, _n, r, tol, rec, law: progress(len(levels) - 1, len(levels), r, tol, rec, law))
         x, rec = continuation(system, run, x, iteration, rtol, level_rtol,
-                              max_iterations - total.iterations, report)
+                              max_iterations - total.iterations, report, between if k == 0 else None)
         total.iterations += rec.iterations
         total.linear_solves += rec.linear_solves
         total.history += rec.history
@@ -142,6 +142,7 @@ def sequenced(problem: Problem, levels, x0, make, rtol, max_iterations, coarsest
         grids.append({"shape": p.shape, "iterations": rec.iterations, "linear_solves": rec.linear_solves,
                       "local": elimination.iterations if elimination else 0})
         total.message, total.floor, total.floor_limited = rec.message, rec.floor, rec.floor_limited
+        total.inserted += rec.inserted
         if not rec.converged:
             total.message = f"grid {'x'.join(map(str, p.shape))}: {rec.message}"
             if k < len(problems) - 1:
