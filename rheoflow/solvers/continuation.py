@@ -237,8 +237,7 @@ def _level(system, law, x, iteration, rec, ref, tol, max_iterations, report, win
         rec.history.append(r)
         if report:
             report(r, rec)
-        # exact.EnergyNewton declares no line_search_failed yet (its search ends at alpha < 1e-8)
-        done = verdict.after(x, x_before, r, getattr(iteration, "line_search_failed", False))
+        done = verdict.after(x, x_before, r, iteration.line_search_failed)
         seen = verdict.residuals
         if done is None and window and len(seen) > window and min(seen[-window:]) > 0.5 * min(seen[:-window]):
             verdict.message = (f"{STALLED}: the level's best residual fell less than half in {window} "

@@ -20,6 +20,7 @@ from ..errors import ConfigError
 from .results import cell_fields, from_fipy_order
 
 _TINY = 1e-300
+_GAUSS = np.polynomial.legendre.leggauss(8)
 
 
 class DualSystem:
@@ -31,6 +32,7 @@ class DualSystem:
 
     coupled = False
     names = ("u",)  # the unknown fields (one: the velocity)
+    variational = True  # the balance is minus the gradient of energy(): Newton searches on it
 
     def __init__(self, system):
         from .exact import dual_mesh_of
@@ -42,6 +44,7 @@ class DualSystem:
         self.system, self.problem, self.momentum = system, problem, system.momentum
         self.op = dual_mesh_of(system.momentum)
         self.n_cells = self.op.n_cells
+        self._rate = 1e-12 * problem.material.shear_rate_scale  # the first panel of energy() (a law without eps)
 
     def _stress(self, u, law):
         g = self.op.gradient(u)
@@ -57,6 +60,23 @@ class DualSystem:
         stiff = law.viscosity_derivative(mag, self.op.pressure) * mag  # d eta/d|g| |g|
         unit = g / np.maximum(mag, _TINY)
         return self.op.balance(u, eta * g), self.op.jacobian(np.ones_like(eta), eta, stiff, unit)
+
+    def energy(self, u, law) -> float:
+        """``sum_T w_T Phi(|g_T|) - f.u``, ``Phi(s) = int_0^s eta(t) t dt`` the law's dissipation potential,
+        whose gradient is ``-residual`` (it steers the line search only). ``Phi`` by 8-point Gauss-Legendre
+        on the panels ``[0, e], [e, 10e], [10e, 100e], ...`` up to ``s`` (``e`` the regularisation scale, where
+        the regularised yield stress turns): the integrand is smooth on each."""
+        g = self.op.gradient(u)
+        s = np.linalg.norm(g, axis=0)
+        P = self.op.pressure
+        x, w = _GAUSS
+        phi = np.zeros_like(s)
+        lo, hi = np.zeros_like(s), np.minimum(s, max(law.regularization.eps, self._rate))
+        while np.any(hi > lo):
+            t = lo + 0.5 * (hi - lo) * (x[:, None] + 1)
+            phi += 0.5 * (hi - lo) * (w[:, None] * law.viscosity(t, np.broadcast_to(P, t.shape)) * t).sum(axis=0)
+            lo, hi = hi, np.minimum(s, 10 * hi)
+        return float(np.sum(self.op.weights * phi) - self.op.force @ u)
 
     def reference_norm(self, law) -> float:
         """|R(u = 0)|_2: the driving forces (body force and wall motion), the scale of every relative residual."""

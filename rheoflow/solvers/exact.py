@@ -40,7 +40,7 @@ down :data:`DUAL_SCALES` (1e-2 ... 1e-9 sqrt(g/d)), one update each (each level 
 about the last multiplier), then updates at the last until the defect is below ``rtol`` or the velocity
 has settled with the yielded set fixed (to ``rtol``, or where it stalls beneath :data:`SETTLE_FLOOR`, the
 last penalty's round-off; the defect left is then the non-unique stress of rigid zones); the u-steps by
-:class:`EnergyNewton`, whose line search is on the convex energy. Where that fails the run is unconverged:
+:class:`~rheoflow.solvers.newton.Newton` with the energy line search. Where that fails the run is unconverged:
 no other discretisation's answer stands in for it. ``fv`` (the default) answers by the FV path following
 below, polished by multiplier updates where they converge: regularised Newton to the
 vanishing-regularisation limit, whose rigid faces are those whose strain rate scales with eps.
@@ -190,6 +190,7 @@ class ProximalSystem:
 
     def __init__(self, op, law):
         self.op, self.law = op, law
+        self.variational = op.variational  # its balance is an energy's gradient: Newton searches on it
         self.tau_y = np.maximum(law.yield_stress(op.pressure), 0.0)
         self._last = None  # (level, g, projection) of the last projection (project)
         self._lu_level = None  # the penalty whose factorisation compatible_velocity keeps
@@ -379,50 +380,6 @@ def path_following(system, law, x0, rtol, level_rtol, max_iterations, linear, li
 _GAUSS = np.polynomial.legendre.leggauss(8)
 
 
-class EnergyNewton:
-    """Semismooth Newton on a :class:`ProximalSystem` whose equation is the stationarity of a convex
-    energy (:meth:`ProximalSystem.energy`; the dual mesh): the iteration of
-    :func:`~rheoflow.solvers.continuation.continuation` (``start``, ``step``), with an Armijo
-    line search on the energy instead of the residual norm (backtracking to the minimum of the
-    quadratic through E(0), E'(0) and the rejected E(alpha)). A residual-norm search stalls
-    there for tens of damped steps while the yielded set forms (heap 72 x 80, penalty 1e-4 sqrt(g/d): 84
-    iterations, 70 of them at |R| ~ 2); on the convex energy the Newton direction is a descent direction
-    and full steps are mostly taken. Near the solution, where energy differences drown in round-off, a
-    step that lowers the residual norm is taken instead."""
-
-    unit = "Newton iterations"
-    stall_reduction = 0.5
-
-    def __init__(self, prox, linear):
-        from .linear import SuperLU
-
-        self.prox, self.linear = prox, linear or SuperLU()
-
-    def start(self, x, level) -> float:
-        self.R, self.J = self.prox.residual_and_jacobian(x, level)
-        self.E = self.prox.energy(x, level)
-        return float(np.linalg.norm(self.R))
-
-    def step(self, x, level):
-        dx = self.linear.solve(self.J, -self.R)
-        slope = -float(self.R @ dx)  # dE/dalpha at 0 (< 0: -R is the gradient of E)
-        r0, alpha = float(np.linalg.norm(self.R)), 1.0
-        noise = 1e-12 * (abs(self.E) + float(np.abs(self.prox.op.force) @ np.abs(x)))
-        while True:
-            trial = x + alpha * dx
-            E = self.prox.energy(trial, level)
-            if E <= self.E + 1e-4 * alpha * slope or alpha < 1e-8:
-                break
-            if abs(alpha * slope) < noise and np.linalg.norm(self.prox.residual(trial, level)) < r0:
-                break  # the decrease is below the energy's round-off: judged by the residual
-            # the minimum of the quadratic through E(0), E'(0) and E(alpha), kept in [0.1, 0.5] alpha
-            curvature = E - self.E - alpha * slope
-            alpha = min(max(-slope * alpha**2 / (2 * curvature), 0.1 * alpha), 0.5 * alpha)
-        self.R, self.J = self.prox.residual_and_jacobian(trial, level)
-        self.E = E
-        return trial, float(np.linalg.norm(self.R)), 1
-
-
 def _support(strain, rtol, rate):
     """The triangles or faces that yield: strain rate above ``max(rtol, SUPPORT_FLOOR)`` times the larger
     of the largest one and the material's rate ``rate`` = sqrt(g/d). The solve fixes ``d`` to that
@@ -485,7 +442,7 @@ class _Updates:
         self.prox, self.law, self.rtol, self.scales, self.rec = prox, law, rtol, scales, rec
         self.max_iterations, self.linear, self.line_search, self.progress = max_iterations, linear, line_search, progress
         self.rate = law.material.shear_rate_scale
-        self.variational = prox.op.variational  # its balance is an energy's gradient
+        self.variational = prox.variational  # its balance is an energy's gradient
         self.loose = rtol if len(scales) == 1 or level_rtol is None else max(rtol, level_rtol)  # way-points'
         self.history = []  # Anderson mixing of the multiplier updates (Walker & Ni 2011), at the last penalty
         self.previous, self.settled, self.change = math.inf, None, math.inf
@@ -496,8 +453,7 @@ class _Updates:
         from .newton import Newton
 
         prox = self.prox
-        iteration = (EnergyNewton(prox, self.linear) if self.variational and self.line_search
-                     else Newton(prox, self.linear, self.line_search))
+        iteration = Newton(prox, self.linear, self.line_search)  # on the dual mesh: the energy search
         x, sub = continuation(prox, [level], x, iteration, tol, tol,
                               self.max_iterations - self.rec.iterations - self.out.iterations, self.progress)
         _add(self.out, sub)

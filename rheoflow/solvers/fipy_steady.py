@@ -45,7 +45,9 @@ class FipyParams(StrictModel):
     continuation: list[float] | None = Field(
         None, description="regularisation scales before the target, in units of sqrt(g/d), decreasing; "
                           "default: 1e-1, 1e-3, 1e-5, ... above the target")
-    line_search: bool = Field(True, description="backtracking line search in Newton")
+    line_search: bool = Field(True, description="line search in Newton: on the FV discretisation non-monotone "
+                                                "backtracking on |R|, on p1_dual Armijo on the convex energy "
+                                                "(rheoflow.solvers.line_search; recorded as newton_line_search)")
     progress: bool = Field(True, description="progress line on stderr (only when it is a terminal)")
     linearization: Literal["auto", "primal", "primal_dual"] = Field(
         "auto", description="Newton Jacobian: primal (exact), primal_dual (yield stress as a dual face "

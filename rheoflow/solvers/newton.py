@@ -1,11 +1,12 @@
-"""Newton's method with a non-monotone backtracking line search: one iteration of the steady core.
+"""Newton's method with a line search object: the one nonlinear iteration of the steady core.
 
 At each iteration solve ``J(x) dx = -R(x)`` with the configured linear solver
-(:mod:`rheoflow.solvers.linear`) and set ``x <- x + alpha dx``, with ``alpha`` halved until the Armijo
-condition ``|R(x + alpha dx)| <= (1 - 1e-4 alpha) |R|_ref`` holds (Dennis & Schnabel, Numerical Methods
-for Unconstrained Optimization, 1983, sect. 6.3), where ``|R|_ref`` is the largest of the last
-``MEMORY`` residuals: the non-monotone rule of Grippo, Lampariello & Lucidi (SIAM J. Numer. Anal. 23,
-707 (1986)). Across the kink of a non-smooth regularisation (the cap) the residual norm must rise for a
+(:mod:`rheoflow.solvers.linear`) and set ``x <- x + alpha dx``, ``alpha`` from the line search
+(:mod:`rheoflow.solvers.line_search`): on the FV systems non-monotone backtracking on ``|R|``, halved
+until ``|R(x + alpha dx)| <= (1 - 1e-4 alpha) |R|_ref`` holds (Dennis & Schnabel, Numerical Methods for
+Unconstrained Optimization, 1983, sect. 6.3), ``|R|_ref`` the largest of the last ``MEMORY`` residuals
+(Grippo, Lampariello & Lucidi, SIAM J. Numer. Anal. 23, 707 (1986)); on a system with a convex energy
+(the dual-mesh P1 problems, exact or regularised: ``system.variational``) Armijo on that objective. Across the kink of a non-smooth regularisation (the cap) the residual norm must rise for a
 step or two on the way down; a monotone rule crawled there for hundreds of steps (Bingham film, 1600
 cells: 200+ against 40). The continuation loop around it is :mod:`rheoflow.solvers.continuation`.
 
@@ -25,9 +26,9 @@ from __future__ import annotations
 import numpy as np
 
 from .linear import LinearSolver, SuperLU
+from .line_search import line_search as _line_search
 from .primal_dual import PrimalDual  # noqa: F401  (its callers import it from here too)
 
-MEMORY = 8  # residuals the non-monotone line search compares against
 TANGENT_STEP = 1e-3  # relative step in eps of the difference dR/d eps (Newton.predict)
 PREDICT_GAIN = 0.5  # the predictor's guess is taken if its residual is below this fraction of the last answer's
 P_MAX = 1.0  # the largest exponent of eps an unknown is given by the predictor (Newton.predict)
@@ -70,7 +71,7 @@ class Newton:
                  linearization=None):
         self.system = system
         self.linear = linear or SuperLU()
-        self.line_search = line_search
+        self.search = _line_search(line_search, system)  # solver.line_search, rheoflow.solvers.line_search
         self.linearization = linearization
         self._linearize = linearization.residual_and_jacobian if linearization else system.residual_and_jacobian
         self.elimination = None  # LocalElimination, where Newton.eliminate asked for it
@@ -79,6 +80,7 @@ class Newton:
 
     def start(self, x, law) -> float:
         self.R, self.J = self._linearize(x, law)
+        self.search.start(self, x, law)
         r = float(np.linalg.norm(self.R))
         self.recent = [r]
         self.stepped = False  # no linear solve of this level yet (Newton.predict)
@@ -132,7 +134,9 @@ class Newton:
         self.eta = min(self.ETA_MAX, eta)
         return self.eta
 
-    def _trial(self, x, dx, alpha, law):
+    def trial(self, x, dx, alpha, law):
+        """``(x + alpha dx, |R|)`` there; on a system with bounds (``advance``: a fluidity kept positive)
+        the step it allows."""
         trial = self.system.advance(x, dx, alpha) if hasattr(self.system, "advance") else x + alpha * dx
         return trial, np.linalg.norm(self.system.residual(trial, law))
 
@@ -154,34 +158,15 @@ class Newton:
         if self.elimination is not None and len(self.recent) > 1:
             # |R| before it stays the reference of this step's tests: elimination and step are one iteration
             x = self.elimination.run(self, x, law)
-        solves, inexact = 1, hasattr(self.linear, "takes_forcing") and self.linear.takes_forcing(self.J)
+        solves, inexact = 1, self.search.takes_inexact and self.linear.takes_forcing(self.J)
         if inexact:
             self.linear.forcing = eta = self.forcing()
             inexact = eta > 0
-        dx = self.linear.solve(self.J, -self.R)
+        self.direction = self.linear.solve(self.J, -self.R)
         self.stepped = True
-        alpha = 1.0
-        r_merit = max(self.recent[-MEMORY:])  # non-monotone reference (Grippo et al. 1986)
-        if hasattr(self.linear, "forcing"):
-            self.linear.forcing = None  # the solver's other solves (a predictor's, a retry) are exact
-        if inexact:
-            # an inexact step is taken whole if it lowers the residual (monotone); otherwise the step
-            # is solved again exactly and line-searched as usual: on the heap's 1000 x 1000 finest
-            # grid, inexact steps the non-monotone rule accepted wandered for 27 Newton steps (12 exact)
-            trial, r_trial = self._trial(x, dx, 1.0, law)
-            if not self.line_search or r_trial <= (1 - 1e-4) * self.recent[-1]:
-                return self._accept(trial, dx, 1.0, law, solves)
-            dx = self.linear.solve(self.J, -self.R)  # exact: no forcing term
-            solves += 1
-        while True:
-            trial, r_trial = self._trial(x, dx, alpha, law)
-            if not self.line_search or r_trial <= (1 - 1e-4 * alpha) * r_merit:
-                break
-            if alpha < 1e-6:  # no decrease along dx: the step is taken, and the continuation told
-                self.line_search_failed = True
-                break
-            alpha *= 0.5
-        return self._accept(trial, dx, alpha, law, solves)
+        self.linear.forcing = None  # the solver's other solves (a predictor's, a retry) are exact
+        trial, alpha, solves = self.search.search(self, x, self.direction, law, inexact, solves)
+        return self._accept(trial, self.direction, alpha, law, solves)
 
     def relinearize(self, x, law) -> None:
         """The residual and Jacobian at ``x`` (after an accepted step, or the local steps of

@@ -110,6 +110,7 @@ class NewtonRoute(Route):
             self.kept = (system, self.linear)  # for a re-solve on this grid (FipySteady._reused)
         return {"linear_solver": self.linear.describe(),
                 "newton_linearization": self.linearization.name if self.linearization else "primal (exact Jacobian)",
+                "newton_line_search": self.iteration.search.name,
                 "sequencing": sequence_text(grids),
                 "nonlinear_elimination": (f"{local} local Newton steps on the residual's support "
                                           f"(rheoflow.solvers.elimination)" if local else "off")}

@@ -55,6 +55,8 @@ DISCRETISATIONS = {FluidityField: FluidityEquation}
 class System:
     """All unknowns of a :class:`Problem` on one mesh: the residual and Jacobian of the whole."""
 
+    variational = False  # the FV balance is no energy's gradient: Newton searches on |R|
+
     def __init__(self, problem: Problem):
         from . import _fipy
 

@@ -42,6 +42,7 @@ class StepOperator:
 
     system: object
     mass: np.ndarray  # rho V per unknown (zero for quasi-static fields)
+    variational = False  # a step's equation is searched on |R| (line_search.ResidualSearch)
     a0: float
     history: np.ndarray  # b = a1 u_n + a2 u_{n-1}
     h: float
