@@ -294,7 +294,7 @@ def test_the_tangent_predictor_keeps_the_heap_answer_and_saves_the_steps_after_e
     cfg.pop("output", None)
     cfg["rheology"] = {**cfg["rheology"], "model": "nonlocal_fluidity", "A": 0.48}
     predicted = rheoflow.run(copy.deepcopy(cfg))
-    monkeypatch.delattr(newton.Newton, "predict")
+    monkeypatch.setattr(newton.Newton, "predict", lambda self, x, law, target: (x, 0))  # no predictor
     plain = rheoflow.run(cfg)
     assert predicted.converged and plain.converged
     assert predicted.attrs["total_iterations"] < 0.75 * plain.attrs["total_iterations"]

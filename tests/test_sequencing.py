@@ -146,7 +146,7 @@ def test_eisenstat_walker_forcing_terms():
         def takes_forcing(self, J):
             return True
 
-    newton = Newton(type("S", (), {"residual_and_jacobian": None, "variational": False})(), Linear())
+    newton = Newton(type("S", (), {"residual_and_jacobian": None, "variational": False, "coupled": False})(), Linear())
     newton.recent, newton.eta, newton.alpha = [1.0], None, 0.0
     assert newton.forcing() == 0.0  # the first step of a level: exact
     newton.alpha = 1.0

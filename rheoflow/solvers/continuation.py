@@ -172,7 +172,7 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
     rec = Record()
     levels = list(levels)
     ref = system.reference_norm(levels[0])
-    predict = getattr(iteration, "predict", None) if getattr(system, "coupled", False) else None
+    predict = iteration.predict if system.coupled else None
     k, done_x = 0, x
     while k < len(levels):
         law = levels[k]
@@ -185,8 +185,7 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
             if k > 0 and predict is not None:
                 x, solves = predict(x, levels[k - 1], law)
                 rec.linear_solves += solves
-            if hasattr(iteration, "goal"):
-                iteration.goal = tol * ref
+            iteration.goal = tol * ref
             x, converged = _level(system, law, x, iteration, rec, ref, tol, max_iterations, report, window)
         except NotConvergedError as exc:  # a linear solver that gave up
             rec.message = str(exc)

@@ -17,20 +17,20 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ConfigError
+from .discrete import DiscreteSystem
 from .results import cell_fields, from_fipy_order
 
 _TINY = 1e-300
 _GAUSS = np.polynomial.legendre.leggauss(8)
 
 
-class DualSystem:
+class DualSystem(DiscreteSystem):
     """The discrete system of ``solver.discretization: p1_dual`` for a regularised (or yield-stress-free)
     single-field law, beside the FV ``system`` of the same grid, whose cell geometry (velocity from the
     unknown, cell pressure) the result's fields use. What :func:`~rheoflow.solvers.continuation.
     continuation` and :class:`~rheoflow.solvers.newton.Newton` need: ``residual``,
     ``residual_and_jacobian``, ``reference_norm``, ``residual_floor``, ``initial``."""
 
-    coupled = False
     names = ("u",)  # the unknown fields (one: the velocity)
     variational = True  # the balance is minus the gradient of energy(): Newton searches on it
 

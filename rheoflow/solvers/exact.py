@@ -58,6 +58,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..rheology.base import YieldStressLaw
+from .discrete import DiscreteSystem
 
 _TINY = 1e-300
 PATH_SCALES = tuple(10.0**-k for k in range(1, 17, 2))
@@ -181,7 +182,7 @@ class FaceFluxes:
         return float(np.finfo(float).eps * np.linalg.norm(abs(d.D) @ (d.areas * r * spread)))
 
 
-class ProximalSystem:
+class ProximalSystem(DiscreteSystem):
     """The u-equation of step 1 for a :class:`Multiplier` level: what :class:`~rheoflow.solvers.newton.
     Newton` and :func:`~rheoflow.solvers.continuation.continuation` need (``residual``,
     ``residual_and_jacobian``, ``residual_floor``, ``reference_norm``), on an operator ``op``

@@ -75,7 +75,7 @@ class Newton:
         self.linearization = linearization
         self._linearize = linearization.residual_and_jacobian if linearization else system.residual_and_jacobian
         self.elimination = None  # LocalElimination, where Newton.eliminate asked for it
-        if getattr(system, "coupled", False):  # the predictor's tangent reuses the last step's factors
+        if system.coupled:  # the predictor's tangent reuses the last step's factors
             self.linear.keep_last = self.linear.coupled = True
 
     def start(self, x, law) -> float:
@@ -137,7 +137,7 @@ class Newton:
     def trial(self, x, dx, alpha, law):
         """``(x + alpha dx, |R|)`` there; on a system with bounds (``advance``: a fluidity kept positive)
         the step it allows."""
-        trial = self.system.advance(x, dx, alpha) if hasattr(self.system, "advance") else x + alpha * dx
+        trial = self.system.advance(x, dx, alpha)
         return trial, np.linalg.norm(self.system.residual(trial, law))
 
     def eliminate(self, setting="auto") -> None:
@@ -200,8 +200,7 @@ class Newton:
         # the Jacobian of the level's last step, at the iterate before x, whose factors the linear solver
         # kept: no factorisation for the tangent (heap 72 x 80, NGF: 19 -> 16 factorisations, one Newton
         # step fewer); the Jacobian at x where the solver keeps none
-        again = getattr(self.linear, "solve_again", None)
-        t = again(-dR) if again is not None and self.stepped else None
+        t = self.linear.solve_again(-dR) if self.stepped else None
         if t is None:
             t = self.linear.solve(self.J, -dR)
         with np.errstate(divide="ignore", invalid="ignore"):

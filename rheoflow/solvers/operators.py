@@ -345,7 +345,8 @@ class Discretization:
             flux = self.metric.flux[faces] * np.where(
                 mag > 0, tau * np.einsum("kf,kf->f", self.normals[:, faces], g) / mag, 0.0)
         at = faces[self.traction[faces]]
-        owner = abs(self.D).T.tocsr()[at].indices  # a boundary face's one cell
+        owner = np.asarray(abs(self.D)[:, at].argmax(axis=0)).ravel()  # a boundary face's one cell (the
+        # largest entry of its column, not the CSR indices: a degenerate grid, 5e-324 m deep, stores more)
         flux[self.traction[faces]] = self.metric.flux[at] * (self.known_flux[at] - self.robin_face[at] * q[owner])
         density = np.zeros(self.n_faces)
         density[faces] = flux

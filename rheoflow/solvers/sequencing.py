@@ -128,8 +128,7 @@ def sequenced(problem: Problem, levels, x0, make, rtol, max_iterations, coarsest
             coarse = iteration
             system, iteration = make(p)
             x = interpolate(x, problems[k - 1], p, len(system.names))
-            if hasattr(iteration, "carry"):  # the iteration's own state (a dual variable) comes along
-                iteration.carry(coarse, problems[k - 1], p, levels[-1])
+            iteration.carry(coarse, problems[k - 1], p, levels[-1])
         run = levels if k == 0 else levels[-1:]  # measured: redoing the last two levels costs more
         report = progress if k == 0 or progress is None else \
             (lambda _k, _n, r, tol, rec, law: progress(len(levels) - 1, len(levels), r, tol, rec, law))
@@ -138,7 +137,7 @@ def sequenced(problem: Problem, levels, x0, make, rtol, max_iterations, coarsest
         total.iterations += rec.iterations
         total.linear_solves += rec.linear_solves
         total.history += rec.history
-        elimination = getattr(iteration, "elimination", None)
+        elimination = iteration.elimination
         grids.append({"shape": p.shape, "iterations": rec.iterations, "linear_solves": rec.linear_solves,
                       "local": elimination.iterations if elimination else 0})
         total.message, total.floor, total.floor_limited = rec.message, rec.floor, rec.floor_limited

@@ -28,6 +28,7 @@ from ..rheology.fields import FluidityField
 from .field_equation import FieldEquation
 from .fluidity import FluidityEquation
 from .linear import same_pattern
+from .discrete import DiscreteSystem
 from .operators import Discretization
 from .results import system_fields
 
@@ -52,10 +53,8 @@ DISCRETISATIONS = {FluidityField: FluidityEquation}
 """Declared field kind (:mod:`rheoflow.rheology.fields`) -> its discrete equation ``(declared, problem)``."""
 
 
-class System:
+class System(DiscreteSystem):
     """All unknowns of a :class:`Problem` on one mesh: the residual and Jacobian of the whole."""
-
-    variational = False  # the FV balance is no energy's gradient: Newton searches on |R|
 
     def __init__(self, problem: Problem):
         from . import _fipy

@@ -31,18 +31,19 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from .discrete import DiscreteSystem
+
 SAFETY, SHRINK_MIN, GROW_MAX = 0.9, 0.2, 5.0
 ORDER = {"backward_euler": 1, "bdf2": 2}
 
 
 @dataclass
-class StepOperator:
+class StepOperator(DiscreteSystem):
     """``F(u) = R(u) - M (a0 u + b) / h`` and its Jacobian: a system like
     :class:`~rheoflow.solvers.system.System` for the core's Newton."""
 
     system: object
     mass: np.ndarray  # rho V per unknown (zero for quasi-static fields)
-    variational = False  # a step's equation is searched on |R| (line_search.ResidualSearch)
     a0: float
     history: np.ndarray  # b = a1 u_n + a2 u_{n-1}
     h: float
