@@ -232,12 +232,14 @@ def _plot_configuration(ax, name, s):
     if not points:
         return
     color, marker, line = STYLES.get(name, ("k", "x", "-"))
-    offset = (5, -10) if "exact" in name or name == "fv" else (5, 4)  # keep neighbours' labels apart
+    # keep neighbours' labels apart: the experiment's above left, exact and Newtonian FV below, the rest above
+    offset, align = ((-6, 6), "right") if name.endswith("mirror") else (
+        ((5, -10) if "exact" in name or name == "fv" else (5, 4)), "left")
     ax.loglog([p[0] for p in points], [p[1] for p in points], color=color, ls=line, label=s["rows"][0]["label"])
     for t, e, r in points:
         ax.plot(t, e, marker=marker, color=color, mfc=color if r["converged"] else "white", ls="")
         ax.annotate(f"{r['nx']}x{r['nz']}", (t, e), textcoords="offset points", xytext=offset, fontsize=7,
-                    color=color)
+                    color=color, ha=align)
 
 
 def plot(summary, path: Path):
@@ -257,6 +259,7 @@ def plot(summary, path: Path):
         ax.set_ylabel("relative error |Q/Q_limit - 1| [-]")
         ax.set_title(title, fontsize=10)
         ax.grid(True, which="major", alpha=0.3)
+        ax.margins(0.08)  # room for the grid labels at the ends
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=8, loc="lower left", title="open marker: not converged", title_fontsize=7)
     fig.suptitle("Heap of Jop et al. (2006) Fig. 3, depth W: accuracy against cost of each discretisation",
@@ -319,14 +322,15 @@ def kept_reading(path: Path) -> str:
 
 
 def page(summary, grids, reading="") -> str:
-    machine = f"{platform.machine()}, {os.cpu_count()} cores shared with other jobs, OpenBLAS single-threaded"
+    machine = f"{platform.machine()}, {os.cpu_count()} cores shared with other jobs, OpenBLAS one thread"
     finest = grids[-1]
     return f"""# Accuracy and cost of the discretisations on the heap
 
-Measured by `{COMMAND}` (one run, {machine}; grids
-{grids[0][0]} x {grids[0][1]} ... {finest[0]} x {finest[1]} over the full width, the half channel solved, interleaved
-grid by grid; a time is one `rheoflow.run`, with the regularisation-error estimate where there is one, best of 3 up to
-144 x 160 and best of 1 above, after an unrecorded warm-up run of each configuration).
+Measured by `{COMMAND}` (one run;
+{machine}). Grids {grids[0][0]} x {grids[0][1]} ... {finest[0]} x {finest[1]} over the full width
+(the half channel solved), interleaved grid by grid; a time is one `rheoflow.run`, with the
+regularisation-error estimate where there is one, best of 3 up to 144 x 160 and best of 1 above, after an
+unrecorded warm-up run of each configuration.
 The scene is the paper's heap (`configs/heap/jop2006_fig3.yaml`, `--set geometry.depth=0.07526`: depth W,
 theta = 22.6 deg, `solver.rtol` 1e-8). **FV** is `solver.discretization: fv` (cell-centred finite volumes),
 **P1** `p1_dual` (P1 elements on the dual triangulation of the cell centres, docs/numerics.md, "Routes and
