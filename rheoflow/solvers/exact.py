@@ -52,6 +52,7 @@ map applies: the annulus on :class:`FaceFluxes`, the split-bottom cell on the du
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -577,8 +578,12 @@ def solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear=None, 
     # a viscous part may be unbounded at rest (a power law of index n < 1): it is evaluated on rigid faces
     # too and discarded there (np.where), so its infinities are expected, not reported
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        return _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line_search, progress,
-                            discretization)
+        u, lam, d, rec = _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line_search,
+                                      progress, discretization)
+    # each level's continuation names the budget it was left; the run's is the whole of max_iterations
+    rec.message = re.sub(r"no convergence in \d+ Newton iterations",
+                         f"no convergence in {max_iterations} Newton iterations in all", rec.message)
+    return u, lam, d, rec
 
 
 def dual_mesh_of(disc):
