@@ -37,72 +37,84 @@ class InverseSlope(Driver):
         self.target, self.rtol, self.key, self.shown = target, rtol, key, shown
 
     def run(self, geometry, solver, rheology, cells):
-        m = geometry.material
-        scale = m.d**1.5 * G**0.5
-        target = self.target
-        limit = rheology.friction_limit()
+        """Bracket the target from the yield slope up (:meth:`_bracket`, after the creep floor of a
+        regularised law: :meth:`_creep_floor`), then Illinois regula falsi at the bracket's depth
+        (:meth:`_refine`); the best answer is finished with the search's record (:meth:`_finish`)."""
+        self.geometry, self.solver, self.rheology, self.cells = geometry, solver, rheology, cells
+        self.scale = geometry.material.d**1.5 * G**0.5
+        self.tally, self.history = Tally(), []  # (tan theta, Q)
         s_static = geometry.static_slope(rheology)
+        lo, f_lo, prob, res = self._creep_floor(s_static)
+        lo, f_lo, hi, f_hi, prob, res = self._bracket(s_static, lo, f_lo, prob, res)
+        best = self._refine(lo, f_lo, hi, f_hi, prob.axes[-1].faces[-1], (prob, res, hi, f_hi))
+        return self._finish(*best)
+
+    def _evaluate(self, s, fixed_depth, initial, initial_problem):
+        """``(problem, result, Q)`` at ``tan theta = s`` (Q None where the solve did not converge), at the
+        automatic depth (``fixed_depth`` None) or at ``fixed_depth``; every Q goes into the history."""
+        g, theta = self.geometry, math.degrees(math.atan(s))
+        if fixed_depth is None:
+            prob, res = solve_auto_depth(g, self.solver, self.rheology, self.cells, theta, self.tally, initial,
+                                         initial_problem)
+        else:
+            prob, res = solve_at(g, self.solver, self.rheology, self.cells, theta, fixed_depth, self.tally,
+                                 initial, initial_problem)
+        if not res.converged:
+            return prob, res, None
+        q = prob.observe({"u": res.u})["flow_rate"]
+        self.history.append((s, q))
+        return prob, res, q
+
+    def _creep_floor(self, s_static):
+        """``(lo, f_lo, problem, result)``: the lower end of the bracket, the yield slope; a regularised
+        static heap creeps, so the flow rate there is a floor that no slope goes below, and a smaller
+        target is refused after this one solve (not after a failed root find)."""
+        law = self.rheology
+        if not (law.needs_regularization and law.regularization.kind != "none"):
+            return s_static, -1.0, None, None  # a static heap carries no flow
+        prob, res, q_floor = self._evaluate(s_static, self.geometry.fixed_depth, None, None)
+        if q_floor is not None and q_floor >= self.target:
+            raise ConfigError(
+                f"geometry.{self.key}={self.shown:g}: below the creep floor of the regularisation: at the "
+                f"yield slope theta = {math.degrees(math.atan(s_static)):.4g} deg the heap, static but "
+                f"regularised ({law.regularization.describe()}), already carries Q = {q_floor:.4g} m^2/s "
+                f"(Q* = {q_floor / self.scale:.4g}) by creep alone; lower rheology.regularization.scale or ask "
+                "for a larger flow rate")
+        if q_floor is None:
+            return s_static, -1.0, prob, res
+        return s_static, q_floor / self.target - 1, prob, res
+
+    def _bracket(self, s_static, lo, f_lo, prob, res):
+        """Slopes from the yield slope towards the limiting friction (:data:`BRACKET_STEPS`) until one
+        carries the target; :class:`NoSteadyFlowError` where none does."""
+        limit = self.rheology.friction_limit()
         s_top = limit if math.isfinite(limit) else max(4 * s_static, 1.0) * 50
-        tally = Tally()
-        history = []  # (tan theta, Q)
-
-        def evaluate(s, fixed_depth, initial, initial_problem):
-            theta = math.degrees(math.atan(s))
-            if fixed_depth is None:
-                prob, res = solve_auto_depth(geometry, solver, rheology, cells, theta, tally, initial,
-                                             initial_problem)
-            else:
-                prob, res = solve_at(geometry, solver, rheology, cells, theta, fixed_depth, tally, initial,
-                                     initial_problem)
-            if not res.converged:
-                return prob, res, None
-            q = prob.observe({"u": res.u})["flow_rate"]
-            history.append((s, q))
-            return prob, res, q
-
-        lo, f_lo = s_static, -1.0  # a static heap carries no flow (up to creep)
-        prob = res = None
-        if rheology.needs_regularization and rheology.regularization.kind != "none":
-            # a regularised static heap creeps: the flow rate at the yield slope is a floor that no slope
-            # goes below, so a smaller target is refused after this one solve (not after a failed root find)
-            prob, res, q_floor = evaluate(s_static, geometry.fixed_depth, None, None)
-            if q_floor is not None and q_floor >= target:
-                raise ConfigError(
-                    f"geometry.{self.key}={self.shown:g}: below the creep floor of the regularisation: at the "
-                    f"yield slope theta = {math.degrees(math.atan(s_static)):.4g} deg the heap, static but "
-                    f"regularised ({rheology.regularization.describe()}), already carries Q = {q_floor:.4g} m^2/s "
-                    f"(Q* = {q_floor / scale:.4g}) by creep alone; lower rheology.regularization.scale or ask "
-                    "for a larger flow rate")
-            if q_floor is not None:
-                lo, f_lo = s_static, q_floor / target - 1
         for fraction in BRACKET_STEPS:
             s = s_static + fraction * (s_top - s_static)
-            prob, res, q = evaluate(s, geometry.fixed_depth, res.u if res is not None else None, prob)
+            prob, res, q = self._evaluate(s, self.geometry.fixed_depth, res.u if res is not None else None, prob)
             if q is None:
                 break
-            if q >= target:
-                hi, f_hi = s, q / target - 1
-                break
-            lo, f_lo = s, q / target - 1
-        else:
-            q = None
-        if q is None or q < target:
-            best = max((h[1] for h in history), default=0.0)
-            at = max(history, key=lambda h: h[1])[0] if history else s_static
-            raise NoSteadyFlowError(
-                f"geometry.{self.key}={self.shown:g}: no slope below the limiting friction arctan({limit:.5g}) "
-                f"carries this flow rate; the largest steady flow rate found is {best:.4g} m^2/s "
-                f"(Q* = {best / scale:.4g}) at theta = {math.degrees(math.atan(at)):.3f} deg")
-        depth = prob.axes[-1].faces[-1]
-        best = (prob, res, hi, f_hi)
+            if q >= self.target:
+                return lo, f_lo, s, q / self.target - 1, prob, res
+            lo, f_lo = s, q / self.target - 1
+        best = max((h[1] for h in self.history), default=0.0)
+        at = max(self.history, key=lambda h: h[1])[0] if self.history else s_static
+        raise NoSteadyFlowError(
+            f"geometry.{self.key}={self.shown:g}: no slope below the limiting friction arctan({limit:.5g}) "
+            f"carries this flow rate; the largest steady flow rate found is {best:.4g} m^2/s "
+            f"(Q* = {best / self.scale:.4g}) at theta = {math.degrees(math.atan(at)):.3f} deg")
+
+    def _refine(self, lo, f_lo, hi, f_hi, depth, best):
+        """Illinois regula falsi on ``Q(tan theta)/target - 1`` at ``depth``; the best ``(problem, result,
+        s, f)`` met."""
         for _ in range(MAX_ROOT_ITERATIONS):
             if abs(best[3]) <= self.rtol:
                 break
             s = hi - f_hi * (hi - lo) / (f_hi - f_lo)
-            prob, res, q = evaluate(s, depth, best[1].u, best[0])
+            prob, res, q = self._evaluate(s, depth, best[1].u, best[0])
             if q is None:
                 break
-            f = q / target - 1
+            f = q / self.target - 1
             if abs(f) < abs(best[3]):
                 best = (prob, res, s, f)
             if f * f_hi < 0:
@@ -110,17 +122,19 @@ class InverseSlope(Driver):
             else:
                 f_lo *= 0.5  # Illinois: halve the retained end's value so that it is not kept forever
             hi, f_hi = s, f
-        prob, res, s, f = best
+        return best
+
+    def _finish(self, prob, res, s, f):
         res.attrs["theta_search"] = "Illinois regula falsi on Q(tan theta), depth held fixed"
-        extra = {"theta_found_deg": math.degrees(math.atan(s)), "inverse_iterations": len(history),
-                 "target_flow_rate": target, "flow_rate_relative_error": f,
+        extra = {"theta_found_deg": math.degrees(math.atan(s)), "inverse_iterations": len(self.history),
+                 "target_flow_rate": self.target, "flow_rate_relative_error": f,
                  "inverse_converged": bool(abs(f) <= self.rtol)}
         if not extra["inverse_converged"]:
             res.converged = False
             res.attrs["message"] = (f"inverse mode: flow rate matched to {abs(f):.2e} only, "
-                                    f"not {self.rtol:g}, after {len(history)} solves")
-        out = finish(geometry, prob, res, tally, extra, solver=solver)
-        tried = np.array(history)
+                                    f"not {self.rtol:g}, after {len(self.history)} solves")
+        out = finish(self.geometry, prob, res, self.tally, extra, solver=self.solver)
+        tried = np.array(self.history)
         out.profiles["inverse_tan_theta"] = tried[:, 0]
         out.profiles["inverse_flow_rate"] = tried[:, 1]
         out.units.update({"/diagnostics/inverse_tan_theta": "1", "/diagnostics/inverse_flow_rate": "m^2/s",
