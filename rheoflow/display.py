@@ -35,7 +35,9 @@ def _rows(result) -> list[tuple[str, str]]:
     if len(result.residual_history):
         outcome += f", residual {result.residual:.2e}"
     rows = [("scene", str(a.get("geometry", "?"))), ("law", str(a.get("rheology", "?"))),
-            ("solver", f"{a.get('solver', '?')} {a.get('strategy', '')}".strip()), ("grid", grid),
+            ("solver", f"{a.get('solver', '?')} {a.get('strategy', '')}".strip()
+             + (f" on {a['discretization']}" if "discretization" in a and a.get("solver") != "analytic" else "")),
+            ("grid", grid),
             ("converged", outcome)]
     if result.time:
         rows.append(("time", f"{len(next(iter(result.time.values())))} steps, {len(result.snapshots.get('t', []))} snapshots"))

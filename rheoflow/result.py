@@ -240,8 +240,9 @@ class Result:
             ("model", a.get("rheology_description", a.get("rheology"))),
             ("scene", a.get("geometry_description", a.get("geometry"))),
             ("grid", f"{grid} cells ({a.get('reduction', '')})"),
-            ("solver", f"{' '.join(filter(None, (a.get('solver'), a.get('strategy'))))}; regularisation "
-                       f"{a.get('regularization')}"),
+            ("solver", f"{' '.join(filter(None, (a.get('solver'), a.get('strategy'))))}"
+                       + (f" on {a['discretization']}" if "discretization" in a and a.get("solver") != "analytic" else "")
+                       + f"; regularisation {a.get('regularization')}"),
             ("converged", f"{self.converged} after {self.iterations} iterations, {a.get('linear_solves', '?')} "
                           f"linear solves, relative residual {self.residual:.2e} ({a.get('message', '')})"
              if a.get("solver") != "analytic" else f"{self.converged}: analytic, no solve; {a.get('method', 'exact')}"),
