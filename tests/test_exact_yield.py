@@ -232,3 +232,23 @@ def test_every_yield_stress_law_solves_exactly_on_the_incline(model):
     assert result.diagnostics["l2_error"] < 3e-4  # the closed-form profile of physics.md 5a, to the grid
     rigid = ~result.fields["yielded"].astype(bool)
     assert np.all(result.fields["shear_rate"][rigid] == 0.0)
+
+
+@pytest.mark.parametrize("model", ["bingham", "herschel_bulkley"])
+def test_an_exact_answer_without_a_rigid_element_is_an_answer_not_a_crash(model):
+    """Issue 20's robustness matrix and issue 25's fuzz: where every face yields (the default Bingham and
+    Herschel-Bulkley laws on the heap at 22.6 deg, on the FV exact route), the rigid-zone snapping has
+    nothing to snap ('cannot reshape array of size 0' was an internal error, exit 1)."""
+    if model == "herschel_bulkley":
+        pytest.importorskip("rheoflow_herschel_bulkley")
+    r = heap_exact_fv(model)
+    assert r.converged and r.attrs["exact_method"] == "multipliers" and r.fields["yielded"].all()
+    assert np.all(np.isfinite(r.u)) and r.diagnostics["Q_star"] > 0
+
+
+def heap_exact_fv(model):
+    from pathlib import Path
+
+    return rheoflow.run(Path(__file__).resolve().parents[1] / HEAP, [
+        f"rheology={{model: {model}, regularization: {{kind: none}}}}", "solver.continuation=null",
+        "solver.rtol=1e-10", "geometry.depth=0.07526", "solver.cells=[36, 40]"])

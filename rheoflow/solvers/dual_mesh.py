@@ -311,6 +311,8 @@ def rigid_zones_at_rest(u, elements, vertex_value):
     from scipy.sparse.csgraph import connected_components
 
     n_cells, n = len(u), len(vertex_value)
+    if not len(elements):  # no rigid element: every zone flows
+        return np.array(u, float)
     v = np.asarray(elements, int).reshape(len(elements), -1)
     rows = np.repeat(v[:, 0], v.shape[1] - 1)
     cols = v[:, 1:].ravel()
