@@ -252,8 +252,6 @@ def split_bottom_cases(quick: bool) -> list[Case]:
 
 def split_case(law, route, disc, rtol, extra=(), cells=None, family="split_bottom") -> Case:
     sets = law_sets(law, route) + list(extra) + [f"solver.rtol={rtol:g}"]
-    if law == "mu_i" and route == "regularised":
-        pass  # the file's own regularisation
     if disc != "fv":
         sets.append(f"solver.discretization={disc}")
     if cells:
@@ -343,7 +341,8 @@ def run_case(case: Case, timeout: float = 0.0) -> dict:
            for k in ("theta", "cells", "depth", "disc", "rtol", "drive", "note")},
            "exit": code, "expected": case.expect, "ok": code == case.expect,
            "wall_s": round(time.perf_counter() - start, 3), "message": " ".join(message.split())[:300],
-           "why": case.why, "sets": " ".join(case.sets), "command": case.command()}
+           "why": case.why, "config": str(CONFIGS[case.config].relative_to(ROOT)), "sets": " ".join(case.sets),
+           "command": case.command()}
     attrs = result.attrs if result is not None else {}
     for key in ("strategy", "discretization", "exact_method"):
         row[key] = attrs.get(key, "")
@@ -449,9 +448,9 @@ def checks(cases: list[Case], rows: list[dict]) -> dict:
 # -- the report ------------------------------------------------------------------------------------
 
 def write_csv(rows: list[dict], path: Path) -> None:
-    keys = list(dict.fromkeys(k for row in rows for k in row))
+    keys = [k for k in dict.fromkeys(k for row in rows for k in row) if k != "command"]  # config + sets
     with open(path, "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=keys)
+        writer = csv.DictWriter(fh, fieldnames=keys, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)
 
@@ -460,7 +459,7 @@ def _g(value) -> str:
     return "" if value == "" else (f"{value:.6g}" if isinstance(value, float) else str(value))
 
 
-def report(cases, rows, found, command, elapsed) -> str:
+def report(rows, found, command, elapsed) -> str:
     """docs/robustness.md: what ran, how it ended, every failure, the worst disagreements."""
     date = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     lines = ["# Robustness matrix (issue 20)", "",
@@ -512,10 +511,10 @@ def _limit_section(found) -> list[str]:
                  f"{len(found['limit_failures'])} failing)", ""]
     if not lim:
         return lines + ["No pair."]
-    lines += ["| relative difference | tolerance | exact | regularised | observable | note | exact case |",
-              "| --- | --- | --- | --- | --- | --- | --- |"]
-    lines += [f"| {p['difference']:.2e} | {p['tolerance']:.1e} | {p['exact']:.10g} | {p['regularised']:.10g} | "
-              f"{p['observable']} | {p['note']} | `{p['case']}` |" for p in lim]
+    lines += ["| agree | relative difference | tolerance | exact | regularised | observable | note | exact case |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines += [f"| {'yes' if p['ok'] else 'NO'} | {p['difference']:.2e} | {p['tolerance']:.1e} | {p['exact']:.10g} | "
+              f"{p['regularised']:.10g} | {p['observable']} | {p['note']} | `{p['case']}` |" for p in lim]
     return lines
 
 
@@ -532,6 +531,18 @@ def _family_tables(rows) -> list[str]:
         lines += ["| " + " | ".join(_g(r.get(c, ""))[:200] for c in used) + " |" for r in sub]
         lines.append("")
     return lines
+
+
+def _rows(args, cases, command, parser):
+    """(rows, wall time, command that ran them): run the matrix, or load an earlier run's (``--load-rows``)."""
+    if not args.load_rows:
+        start = time.perf_counter()
+        rows = run_matrix(cases, args.timeout, log=sys.stdout)
+        return rows, time.perf_counter() - start, command
+    saved = json.loads(Path(args.load_rows).read_text())
+    if [r["command"] for r in saved["rows"]] != [c.command() for c in cases]:
+        parser.error(f"--load-rows {args.load_rows}: its rows are not those of this matrix")
+    return saved["rows"], saved["elapsed"], saved["command"]
 
 
 def main(argv=None) -> int:
@@ -551,20 +562,14 @@ def main(argv=None) -> int:
         p.error(f"--only: unknown families {unknown}; known: {', '.join(FAMILIES)}")
     cases = matrix(args.quick, only)
     print(f"{len(cases)} cases", flush=True)
-    start = time.perf_counter()
-    command = "python benchmarks/robustness.py" + " ".join([""] + (argv if argv is not None else sys.argv[1:]))
-    if args.load_rows:
-        saved = json.loads(Path(args.load_rows).read_text())
-        rows, elapsed, command = saved["rows"], saved["elapsed"], saved["command"]
-        if [r["command"] for r in rows] != [c.command() for c in cases]:
-            p.error(f"--load-rows {args.load_rows}: its rows are not those of this matrix")
-    else:
-        rows = run_matrix(cases, args.timeout, log=sys.stdout)
-        elapsed = time.perf_counter() - start
+    command = "python benchmarks/robustness.py" + "".join(
+        f" {a}" for a in (["--quick"] if args.quick else []) + ([f"--only {args.only}"] if only else []) +
+        ([f"--timeout {args.timeout:g}"] if args.timeout != 900 else []) + ["--write"])
+    rows, elapsed, command = _rows(args, cases, command, p)
     if args.rows:
         Path(args.rows).write_text(json.dumps({"rows": rows, "elapsed": elapsed, "command": command}))
     found = checks(cases, rows)
-    text = report(cases, rows, found, command, elapsed)
+    text = report(rows, found, command, elapsed)
     if args.csv:
         write_csv(rows, Path(args.csv))
     if args.write:

@@ -53,8 +53,8 @@ def test_the_exact_heap_at_30_deg_and_rtol_1e_12_agrees_with_1e_8():
 
 
 RIGID_FREE = pytest.mark.xfail(strict=True, reason=(
-    "exit 1 at rtol 1e-12 (docs/robustness.md): ValueError: cannot reshape array of size 0 in "
-    "dual_mesh.rigid_zones_at_rest, called with no rigid face (the Bingham heap has none at 22.6 deg)"))
+    "exit 1 at rtol 1e-10 and 1e-12 (docs/robustness.md): ValueError: cannot reshape array of size 0 in "
+    "dual_mesh.rigid_zones_at_rest, called by the FV exact solve with no rigid face"))
 
 
 @pytest.mark.parametrize("disc", ["p1_dual", pytest.param("fv", marks=RIGID_FREE)])
@@ -90,21 +90,21 @@ def test_the_documented_refusals_exit_2_and_3():
             assert "solver." in row["message"] and "\n" not in row["message"], row["message"]
 
 
-def _fake(case, exit_code, value, est=math.nan):
+def _fake(exit_code, value, est=math.nan):
     return {"exit": exit_code, "Q_star": value, "regularization_error": est}
 
 
 def test_the_checks_flag_a_tolerance_disagreement_and_a_limit_mismatch():
     cases = [rb.heap_case("heap", "mu_i", "exact", "fv", 22.6, rtol) for rtol in (1e-6, 1e-8, 1e-10)]
-    rows = [_fake(cases[0], 0, 1.0), _fake(cases[1], 0, 19.06), _fake(cases[2], 0, 19.06 * (1 + 2e-5))]
+    rows = [_fake(0, 1.0), _fake(0, 19.06), _fake(0, 19.06 * (1 + 2e-5))]
     (group,) = rb.tolerance_groups(cases, rows)  # rtol 1e-6 is not compared
     assert not group["ok"] and math.isclose(group["spread"], 2e-5 / (1 + 2e-5))
-    rows[2] = _fake(cases[2], 4, 19.06)  # an unconverged run is check 1's failure, not compared
+    rows[2] = _fake(4, 19.06)  # an unconverged run is check 1's failure, not compared
     assert rb.tolerance_groups(cases, rows) == []
     pair = [rb.heap_case("heap_limit", "mu_i", route, "fv", 22.6, 1e-10) for route in ("exact", "limit")]
-    assert not rb.limit_pairs(pair, [_fake(pair[0], 0, 19.0), _fake(pair[1], 0, 19.01, 1e-4)])[0]["ok"]
-    assert rb.limit_pairs(pair, [_fake(pair[0], 0, 19.0), _fake(pair[1], 0, 19.001, 1e-4)])[0]["ok"]
-    assert rb.limit_pairs(pair, [_fake(pair[0], 0, 0.0), _fake(pair[1], 0, 1e-3, math.inf)])[0]["ok"]
+    assert not rb.limit_pairs(pair, [_fake(0, 19.0), _fake(0, 19.01, 1e-4)])[0]["ok"]
+    assert rb.limit_pairs(pair, [_fake(0, 19.0), _fake(0, 19.001, 1e-4)])[0]["ok"]
+    assert rb.limit_pairs(pair, [_fake(0, 0.0), _fake(0, 1e-3, math.inf)])[0]["ok"]
 
 
 @pytest.mark.slow
