@@ -47,6 +47,7 @@ import csv  # noqa: E402
 import itertools  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
+import re  # noqa: E402
 import signal  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
@@ -479,7 +480,7 @@ def report(rows, found, command, elapsed) -> str:
         counts = [sum(r["exit"] == c for r in sub) for c in (0, 2, 3, 4, 1)]
         lines.append(f"| {fam} | {len(sub)} | " + " | ".join(map(str, counts)) +
                      f" | {sum(r['ok'] for r in sub)} | {sum(r['wall_s'] for r in sub):.0f} |")
-    lines += ["", f"## Failures of check 1 ({len(found['outcome'])})", ""]
+    lines += ["", f"## Failures of check 1 ({len(found['outcome'])})", ""] + _failure_classes(found["outcome"])
     if found["outcome"]:
         lines += ["| exit (expected) | reproducer | message |", "| --- | --- | --- |"]
         lines += [f"| {r['exit']} ({r['expected']}) | `{r['command']}` | {r['message'][:240]} |"
@@ -488,6 +489,24 @@ def report(rows, found, command, elapsed) -> str:
         lines.append("None.")
     lines += _tolerance_section(found) + _limit_section(found) + _family_tables(rows)
     return "\n".join(lines) + "\n"
+
+
+def _failure_classes(failed) -> list[str]:
+    """The failures grouped by law, route, discretisation, exit code and message (numbers blanked), each
+    class with the slopes, grids and tolerances it was seen at and its first reproducer."""
+    classes: dict[tuple, list[dict]] = {}
+    for r in failed:
+        what = re.sub(r"(?<![A-Za-z_])[-+]?\d[\d.e+-]*", "#", r["message"])[:90]
+        classes.setdefault((r["law"], r["route"], r["disc"], r["exit"], what), []).append(r)
+    if not classes:
+        return []
+    lines = ["By class:", "", "| cases | law | route | disc | exit | slopes | grids | depth | rtol | "
+             "message (numbers #) | first reproducer |", "|" + " --- |" * 11]
+    for (law, route, disc, code, what), rs in sorted(classes.items(), key=lambda kv: -len(kv[1])):
+        seen = [", ".join(dict.fromkeys(_g(r[k]) for r in rs if r[k] != "")) for k in ("theta", "cells", "depth", "rtol")]
+        lines.append(f"| {len(rs)} | {law} | {route} | {disc} | {code} | " + " | ".join(seen) +
+                     f" | {what} | `{rs[0]['command']}` |")
+    return lines + ["", "Every case:", ""]
 
 
 def _tolerance_section(found) -> list[str]:
