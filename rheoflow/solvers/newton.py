@@ -1,11 +1,12 @@
-"""Newton's method with a non-monotone backtracking line search: one iteration of the steady core.
+"""Newton's method with a line search object: the one nonlinear iteration of the steady core.
 
 At each iteration solve ``J(x) dx = -R(x)`` with the configured linear solver
-(:mod:`rheoflow.solvers.linear`) and set ``x <- x + alpha dx``, with ``alpha`` halved until the Armijo
-condition ``|R(x + alpha dx)| <= (1 - 1e-4 alpha) |R|_ref`` holds (Dennis & Schnabel, Numerical Methods
-for Unconstrained Optimization, 1983, sect. 6.3), where ``|R|_ref`` is the largest of the last
-``MEMORY`` residuals: the non-monotone rule of Grippo, Lampariello & Lucidi (SIAM J. Numer. Anal. 23,
-707 (1986)). Across the kink of a non-smooth regularisation (the cap) the residual norm must rise for a
+(:mod:`rheoflow.solvers.linear`) and set ``x <- x + alpha dx``, ``alpha`` from the line search
+(:mod:`rheoflow.solvers.line_search`): on the FV systems non-monotone backtracking on ``|R|``, halved
+until ``|R(x + alpha dx)| <= (1 - 1e-4 alpha) |R|_ref`` holds (Dennis & Schnabel, Numerical Methods for
+Unconstrained Optimization, 1983, sect. 6.3), ``|R|_ref`` the largest of the last ``MEMORY`` residuals
+(Grippo, Lampariello & Lucidi, SIAM J. Numer. Anal. 23, 707 (1986)); on a system with a convex energy
+(the dual-mesh P1 problems, exact or regularised: ``system.variational``) Armijo on that objective. Across the kink of a non-smooth regularisation (the cap) the residual norm must rise for a
 step or two on the way down; a monotone rule crawled there for hundreds of steps (Bingham film, 1600
 cells: 200+ against 40). The continuation loop around it is :mod:`rheoflow.solvers.continuation`.
 
@@ -25,9 +26,9 @@ from __future__ import annotations
 import numpy as np
 
 from .linear import LinearSolver, SuperLU
+from .line_search import line_search as _line_search
 from .primal_dual import PrimalDual  # noqa: F401  (its callers import it from here too)
 
-MEMORY = 8  # residuals the non-monotone line search compares against
 TANGENT_STEP = 1e-3  # relative step in eps of the difference dR/d eps (Newton.predict)
 PREDICT_GAIN = 0.5  # the predictor's guess is taken if its residual is below this fraction of the last answer's
 P_MAX = 1.0  # the largest exponent of eps an unknown is given by the predictor (Newton.predict)
@@ -42,6 +43,12 @@ class Newton:
 
     unit = "Newton iterations"
     stall_reduction = 0.5
+    stall_window = 25
+    """Iterations over which a level's best residual must fall by half where the continuation controls
+    its step: where it does not, the step in eps was too large (NGF on the split-bottom cell 192 x 64: the
+    level at 1e-5 sqrt(g/d) after 1e-3 sat at 0.05-0.13 of the forces for 188 Newton iterations). Across
+    the cap's kink (Bingham film, 1600 cells) the best residual halves every 10-20 steps: 10 cut those
+    levels down for nothing."""
     line_search_failed = False
     """True after a step whose line search reached ``alpha < 1e-6`` without the Armijo decrease: the
     continuation ends the level unconverged (:class:`rheoflow.solvers.continuation.Verdict`)."""
@@ -64,7 +71,7 @@ class Newton:
                  linearization=None):
         self.system = system
         self.linear = linear or SuperLU()
-        self.line_search = line_search
+        self.search = _line_search(line_search, system)  # solver.line_search, rheoflow.solvers.line_search
         self.linearization = linearization
         self._linearize = linearization.residual_and_jacobian if linearization else system.residual_and_jacobian
         self.elimination = None  # LocalElimination, where Newton.eliminate asked for it
@@ -73,12 +80,22 @@ class Newton:
 
     def start(self, x, law) -> float:
         self.R, self.J = self._linearize(x, law)
+        self.search.start(self, x, law)
         r = float(np.linalg.norm(self.R))
         self.recent = [r]
         self.stepped = False  # no linear solve of this level yet (Newton.predict)
         self.eta = None
         self.alpha = 1.0 if self.near else 0.0  # no full step yet: the first is solved exactly
         return r
+
+    def restart(self, x, law) -> None:
+        """Back to ``x``, the converged answer of ``law``, after a level the continuation's step control
+        gave up: the linearisation's dual variable from it, and the residual and Jacobian there (which
+        the tangent predictor reads)."""
+        if self.linearization is not None:
+            self.linearization.warm(x, law)
+        self.R, self.J = self._linearize(x, law)
+        self.stepped = False
 
     def carry(self, coarse: "Newton", source, target, law) -> None:
         """Start from the state of ``coarse``, the iteration that solved ``law`` on the coarser grid of
@@ -117,7 +134,9 @@ class Newton:
         self.eta = min(self.ETA_MAX, eta)
         return self.eta
 
-    def _trial(self, x, dx, alpha, law):
+    def trial(self, x, dx, alpha, law):
+        """``(x + alpha dx, |R|)`` there; on a system with bounds (``advance``: a fluidity kept positive)
+        the step it allows."""
         trial = self.system.advance(x, dx, alpha) if hasattr(self.system, "advance") else x + alpha * dx
         return trial, np.linalg.norm(self.system.residual(trial, law))
 
@@ -139,34 +158,15 @@ class Newton:
         if self.elimination is not None and len(self.recent) > 1:
             # |R| before it stays the reference of this step's tests: elimination and step are one iteration
             x = self.elimination.run(self, x, law)
-        solves, inexact = 1, hasattr(self.linear, "takes_forcing") and self.linear.takes_forcing(self.J)
+        solves, inexact = 1, self.search.takes_inexact and self.linear.takes_forcing(self.J)
         if inexact:
             self.linear.forcing = eta = self.forcing()
             inexact = eta > 0
-        dx = self.linear.solve(self.J, -self.R)
+        self.direction = self.linear.solve(self.J, -self.R)
         self.stepped = True
-        alpha = 1.0
-        r_merit = max(self.recent[-MEMORY:])  # non-monotone reference (Grippo et al. 1986)
-        if hasattr(self.linear, "forcing"):
-            self.linear.forcing = None  # the solver's other solves (a predictor's, a retry) are exact
-        if inexact:
-            # an inexact step is taken whole if it lowers the residual (monotone); otherwise the step
-            # is solved again exactly and line-searched as usual: on the heap's 1000 x 1000 finest
-            # grid, inexact steps the non-monotone rule accepted wandered for 27 Newton steps (12 exact)
-            trial, r_trial = self._trial(x, dx, 1.0, law)
-            if not self.line_search or r_trial <= (1 - 1e-4) * self.recent[-1]:
-                return self._accept(trial, dx, 1.0, law, solves)
-            dx = self.linear.solve(self.J, -self.R)  # exact: no forcing term
-            solves += 1
-        while True:
-            trial, r_trial = self._trial(x, dx, alpha, law)
-            if not self.line_search or r_trial <= (1 - 1e-4 * alpha) * r_merit:
-                break
-            if alpha < 1e-6:  # no decrease along dx: the step is taken, and the continuation told
-                self.line_search_failed = True
-                break
-            alpha *= 0.5
-        return self._accept(trial, dx, alpha, law, solves)
+        self.linear.forcing = None  # the solver's other solves (a predictor's, a retry) are exact
+        trial, alpha, solves = self.search.search(self, x, self.direction, law, inexact, solves)
+        return self._accept(trial, self.direction, alpha, law, solves)
 
     def relinearize(self, x, law) -> None:
         """The residual and Jacobian at ``x`` (after an accepted step, or the local steps of
