@@ -52,12 +52,7 @@ def test_the_exact_heap_at_30_deg_and_rtol_1e_12_agrees_with_1e_8():
     assert_agree_across_rtol(cases, run(cases))
 
 
-RIGID_FREE = pytest.mark.xfail(strict=True, reason=(
-    "exit 1 at rtol 1e-10 and 1e-12 (docs/robustness.md): ValueError: cannot reshape array of size 0 in "
-    "dual_mesh.rigid_zones_at_rest, called by the FV exact solve with no rigid face"))
-
-
-@pytest.mark.parametrize("disc", ["p1_dual", pytest.param("fv", marks=RIGID_FREE)])
+@pytest.mark.parametrize("disc", ["p1_dual", "fv"])  # fv: exit 1 (no rigid face) until rigid_zones_at_rest took none
 def test_the_bingham_exact_heap_does_not_depend_on_rtol(disc):
     # issue 20: 433.03 at rtol 1e-10 against 448.13 at 1e-8
     cases = [rb.heap_case("heap", "bingham", "exact", disc, 22.6, rtol) for rtol in (1e-8, 1e-10, 1e-12)]

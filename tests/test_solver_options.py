@@ -225,8 +225,8 @@ def test_a_stalling_continuation_level_is_replaced_by_half_steps_from_the_last_c
 @pytest.mark.slow
 def test_ngf_on_the_split_bottom_cell_converges_on_grids_twice_as_fine():
     """Issue 20: 192 x 64 (twice the study's NGF grid both ways) stalled at 200 Newton iterations with the
-    hundredfold steps in eps; the step control halves the step that stalls (measured: 43 iterations, one
-    level put in at 1e-4 sqrt(g/d)); 384 x 128 converges too (40, 112 s: benchmarks, not here)."""
+    hundredfold steps in eps; the step control halves the step that stalls (measured: 87 iterations, one
+    level put in at 1e-4 sqrt(g/d))."""
     r = rheoflow.run("configs/split_bottom/mu_i_fenistein.yaml",
                      ["rheology={model: nonlocal_fluidity}", "solver.cells=[192, 64]"])
     assert r.converged and len(r.attrs["continuation_inserted"]) >= 1

@@ -43,12 +43,13 @@ class Newton:
 
     unit = "Newton iterations"
     stall_reduction = 0.5
-    stall_window = 25
+    stall_window = 50
     """Iterations over which a level's best residual must fall by half where the continuation controls
     its step: where it does not, the step in eps was too large (NGF on the split-bottom cell 192 x 64: the
-    level at 1e-5 sqrt(g/d) after 1e-3 sat at 0.05-0.13 of the forces for 188 Newton iterations). Across
-    the cap's kink (Bingham film, 1600 cells) the best residual halves every 10-20 steps: 10 cut those
-    levels down for nothing."""
+    level at 1e-5 sqrt(g/d) after 1e-3 sat at 0.05-0.13 of the forces for 188 Newton iterations; 87 in all
+    with one level put in). Shorter windows cut slow but converging levels for nothing: 10 on the cap's
+    kink (Bingham film, 1600 cells: the best residual halves every 10-20 steps); 25 on the P1 Bingham heap
+    72 x 80 (6 levels put in, 194 iterations against 44 without step control or with 50)."""
     line_search_failed = False
     """True after a step whose line search reached ``alpha < 1e-6`` without the Armijo decrease: the
     continuation ends the level unconverged (:class:`rheoflow.solvers.continuation.Verdict`)."""
