@@ -229,3 +229,11 @@ def test_the_exact_route_still_stops_on_settled_levels_whose_floor_is_near_the_d
     film = f / 2 * (2 * (h - tau_y / f) * zc - zc**2)  # parabola below the plug, rigid plug above
     # second order: 2.6e-5 at 160 cells (test_exact_yield.py), so about 1e-6 at 800
     assert np.linalg.norm(result.u - film) / np.linalg.norm(film) < 2e-6
+
+
+def test_an_iterate_growing_from_next_to_nothing_closer_to_equilibrium_than_rest_goes_on():
+    # the P1 exact heap at 20.95 deg, 72 x 80, on its first penalty level: 3.7e-9 -> 3.7e-4 m/s while the
+    # relative residual rose 1.5e-3 -> 3.6e-2, still far below rest's 1: it converged (Q* = 0.0026)
+    norms = [3.72e-9, 3.7e-8, 3.7e-6, 3.70e-4]
+    answer, _, _ = judge(0.0, [1.53e-3, 2e-3, 1e-2, 3.58e-2], [[n] for n in norms])
+    assert answer is None

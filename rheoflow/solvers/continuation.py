@@ -121,10 +121,13 @@ class Verdict:
     def diverging(self) -> bool:
         """True where the iterate's norm grew by ``GROWTH`` or more at each of the last ``GROWTH_STEPS``
         iterations while the residual ended them no lower than it began them (it may fluctuate on the
-        way: a blown-up iterate's does)."""
+        way: a blown-up iterate's does) and no lower than at rest (relative residual 1: the iterate
+        balances the forces no better than ``u = 0``). An iterate that grows from next to nothing
+        towards a small answer is not that: the P1 exact heap at 20.95 deg, 72 x 80, grew 3.7e-9 ->
+        3.7e-4 m/s at relative residuals of 1.5e-3 -> 3.6e-2 on its first penalty level."""
         n, r = self.norms[-GROWTH_STEPS - 1:], self.residuals[-GROWTH_STEPS - 1:]
         if len(n) <= GROWTH_STEPS or not all(a > 0 and b >= GROWTH * a for a, b in zip(n, n[1:])) or \
-                r[-1] < r[0]:
+                r[-1] < r[0] or r[-1] < 1.0:
             return False
         self.message = (f"the iterate grows without bound (its norm {n[0]:.2e} -> {n[-1]:.2e} over the last "
                         f"{GROWTH_STEPS} {self.unit}, relative residual {r[0]:.2e} -> {r[-1]:.2e}): these "
