@@ -231,3 +231,16 @@ def test_ngf_on_the_split_bottom_cell_converges_on_grids_twice_as_fine():
                      ["rheology={model: nonlocal_fluidity}", "solver.cells=[192, 64]"])
     assert r.converged and len(r.attrs["continuation_inserted"]) >= 1
     assert 0.085 < r.diagnostics["band_centre"] < 0.095 and 0.004 < r.diagnostics["band_width"] < 0.008
+
+
+def test_a_first_level_that_fails_by_line_search_is_started_from_a_larger_eps():
+    """The robustness matrix: NGF on the heap at 30 deg from rest at the shipped config's first level
+    (1e-2 sqrt(g/d)) failed by line search (exit 4); the step control puts a level in at 1 sqrt(g/d)
+    before it, and the answer is that of the default schedule, which starts at 1e-1."""
+    sets = ["rheology={model: nonlocal_fluidity}", "geometry.theta_deg=30.0", "geometry.depth=0.07526",
+            "solver.regularization_error=false"]
+    shipped = rheoflow.run("configs/heap/jop2006_fig3.yaml", sets)
+    default = rheoflow.run("configs/heap/jop2006_fig3.yaml", sets + ["solver.continuation=null"])
+    assert shipped.converged and list(shipped.attrs["continuation_inserted"]) == pytest.approx([1.0])
+    assert default.converged and len(default.attrs["continuation_inserted"]) == 0
+    assert shipped.diagnostics["Q_star"] == pytest.approx(default.diagnostics["Q_star"], rel=1e-8)

@@ -166,12 +166,13 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
     """Solve on each rheology of ``levels`` in turn (the last is the target) with ``iteration``.
     ``progress(level, levels, residual, tolerance, record, law)`` is called after every iteration.
 
-    With ``between(law_a, law_b) -> law`` (the law halfway from one level to the next, in log eps) the
-    step is controlled: a level after the first whose residual stalls (:data:`STALL_WINDOW`) is given
-    up (the iteration's ``stall_window``: Newton's; None for Picard, which converges linearly), the
-    iteration goes back to the last converged answer and a level halfway is put in before it (at most
-    :data:`REFINEMENTS` times in all); ``record.inserted`` lists them (docs/numerics.md,
-    "Continuation step control")."""
+    With ``between(law_a, law_b) -> law`` (the law halfway from one level to the next, in log eps; with
+    ``law_a`` None, a level above ``law_b``) the step is controlled: a level whose best residual stalls
+    (the iteration's ``stall_window``: Newton's; None for Picard, which converges linearly) or whose line
+    search fails (:data:`REFINABLE`) is given up, the iteration goes back to the last converged answer
+    (or the start) and a level halfway (before the first: above it) is put in before it, at most
+    :data:`REFINEMENTS` times in all; ``record.inserted`` lists them (docs/numerics.md, "Continuation
+    step control")."""
     rec = Record()
     levels = list(levels)
     ref = system.reference_norm(levels[0])
@@ -182,8 +183,7 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
         tol = rtol if k == len(levels) - 1 else max(rtol, level_rtol)
         report = (lambda r, rec, k=k, tol=tol, n=len(levels), law=law: progress(k, n, r, tol, rec, law)) \
             if progress else None
-        window = iteration.stall_window if between is not None and k > 0 and len(rec.inserted) < REFINEMENTS \
-            else None
+        window = iteration.stall_window if between is not None and len(rec.inserted) < REFINEMENTS else None
         try:
             if k > 0 and predict is not None:
                 x, solves = predict(x, levels[k - 1], law)
@@ -193,13 +193,13 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
         except NotConvergedError as exc:  # a linear solver that gave up
             rec.message = str(exc)
             return x, rec
-        if not converged and window and rec.message.startswith(STALLED):
-            middle = between(levels[k - 1], law)
-            levels.insert(k, middle)
-            rec.inserted.append(middle)
+        if not converged and window and rec.message.startswith(REFINABLE):
+            # halfway from the last converged level; before the first, a level a hundredfold above it
+            levels.insert(k, between(levels[k - 1] if k else None, law))
+            rec.inserted.append(levels[k])
             rec.message = ""
-            x = done_x  # from the last converged level's answer, and its state (iteration.restart)
-            iteration.restart(x, levels[k - 1])
+            x = done_x  # from the last converged level's answer (or the start), and its state
+            iteration.restart(x, levels[k - 1] if k else levels[0])
             continue
         if not converged:
             return x, rec
@@ -212,6 +212,11 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
     return x, rec
 
 
+REFINABLE = ("stalled", "the line search found no step")  # the messages of _level and Verdict
+"""How a level ends where a smaller step in eps may help: its best residual stalled (:func:`_level`), or
+its line search failed twice (:class:`Verdict`). NGF on the heap at 30 deg from rest at 1e-2 sqrt(g/d)
+(the shipped continuation's first level) failed by line search after 15 iterations; from 1e-1 it
+converges in 16."""
 REFINEMENTS = 6
 """Levels the step control may put in, in all (a hundredfold step halved three times is 1.8-fold)."""
 STALLED = "stalled"

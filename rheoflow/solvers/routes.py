@@ -140,7 +140,10 @@ class PicardRoute(Route):
 
 def halfway(law, next_law):
     """The law halfway in log eps from one continuation level to the next (the step control of
-    :func:`~rheoflow.solvers.continuation.continuation`)."""
+    :func:`~rheoflow.solvers.continuation.continuation`); before the first (``law`` None), the law at
+    a hundredfold its eps."""
+    if law is None:
+        return next_law.with_eps(100 * next_law.regularization.eps)
     return law.with_eps(math.sqrt(law.regularization.eps * next_law.regularization.eps))
 
 
