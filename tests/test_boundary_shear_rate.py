@@ -166,7 +166,7 @@ def test_p1_surface_nodes_are_corrected_and_the_others_kept():
     mesh = DualMesh(heap_problem((36, 20), regularization={"kind": "none"}))
     rng = np.random.default_rng(1)
     strain = rng.normal(size=(2, mesh.n_elements))
-    rate = mesh.cell_shear_rate(None, strain)
+    rate = mesh.cell_shear_rate(None, strain, mesh._problem.rheology)
     w = mesh.incidence @ mesh.weights
     mean = (mesh.incidence @ (mesh.weights * np.linalg.norm(strain, axis=0))) / w
     top = np.zeros((18, 20), bool)

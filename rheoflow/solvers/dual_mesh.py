@@ -250,22 +250,24 @@ class DualMesh:
         rigid = np.linalg.norm(strain, axis=0) == 0
         return rigid_zones_at_rest(u, self._vertex[rigid], self._vertex_value)
 
-    def cell_shear_rate(self, u, strain):
+    def cell_shear_rate(self, u, strain, law):
         """Per cell, the weighted mean strain rate ``|d|`` of the triangles at its node; at a node beside a
         free surface (no nodes beyond it), the rate whose stress has the normal part of :meth:`_surface_parts`
         (docs/numerics.md, "The cell shear rate at a free surface or traction face"): all of that node's
         triangles lie on one side of it, their mean rate is that of a point half a cell deeper, where
-        ``|gd| ~ sqrt(depth)`` is larger by a grid-independent factor (1.29 on the heap's top row)."""
+        ``|gd| ~ sqrt(depth)`` is larger by a grid-independent factor (1.29 on the heap's top row).
+        ``law`` is the law of the answer (not necessarily the one the mesh was built with: a re-solve at
+        another eps reuses the mesh)."""
         from .operators import _flow_curve_rate
 
         w = self.incidence @ self.weights
         rate = (self.incidence @ (self.weights * np.linalg.norm(strain, axis=0))) / np.maximum(w, _TINY)
-        for cells, normal_stress, tangential_rate, pressure in self._surface_parts(strain):
-            at_stress = _flow_curve_rate(self._problem.rheology, normal_stress, tangential_rate, pressure)
+        for cells, normal_stress, tangential_rate, pressure in self._surface_parts(strain, law):
+            at_stress = _flow_curve_rate(law, normal_stress, tangential_rate, pressure)
             rate[cells] = np.where(np.isfinite(at_stress), at_stress, rate[cells])
         return rate
 
-    def _surface_parts(self, strain):
+    def _surface_parts(self, strain, law):
         """Per free-surface side (normal to axis k, at ``x_s``): its cells, the normal stress at their
         nodes and the tangential rate there, and their pressure. The normal stress ``lam_k`` of each
         triangle at the node sits at the midpoint of its edge along k, between the node and its
@@ -274,7 +276,6 @@ class DualMesh:
         stress is not unique). The tangential rate is the mean ``d_j`` of the node's triangles whose edge
         along the other axis j lies on the node's own line (at its distance from the surface)."""
         problem = self._problem
-        law = problem.rheology
         axes = problem.axes
         mag = np.linalg.norm(strain, axis=0)
         with np.errstate(divide="ignore", invalid="ignore"):

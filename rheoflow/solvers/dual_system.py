@@ -94,6 +94,6 @@ class DualSystem(DiscreteSystem):
         ``|g_T|`` of each cell's triangles as its shear rate, the FV cell pressure; the stress
         criterion for ``yielded`` as on every regularised answer."""
         disc = self.momentum
-        rate = self.op.cell_shear_rate(u, self.op.gradient(u))
+        rate = self.op.cell_shear_rate(u, self.op.gradient(u), self.problem.rheology)
         out = cell_fields(self.problem, disc.to_velocity(u), rate, disc.cell_pressure)
         return {k: from_fipy_order(v, self.problem.shape) for k, v in out.items()}

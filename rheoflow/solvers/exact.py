@@ -158,8 +158,8 @@ class FaceFluxes:
         J = d.flux_jacobian.assemble(d.areas * r * (iso * d.normals + aniso * un * unit))
         return (J - sp.diags(d.robin)).tocsc() if d.has_robin else J
 
-    def cell_shear_rate(self, u, strain):
-        return self.disc.cell_shear_rate(u)
+    def cell_shear_rate(self, u, strain, law):
+        return self.disc.cell_shear_rate(u, law)
 
     def rigid_velocity(self, u, strain):
         """``u`` with each rigid zone at its one value (:func:`~rheoflow.solvers.dual_mesh.
@@ -656,7 +656,7 @@ def exact_cell_fields(problem, disc, u, lam, strain, discretization="fv") -> dic
     op = dual_mesh_of(disc) if discretization == "p1_dual" else FaceFluxes(disc)
     incidence = op.incidence
     moving = incidence @ (np.linalg.norm(strain, axis=0) > 0).astype(float) > 0
-    rate = np.where(moving, op.cell_shear_rate(u, strain), 0.0)
+    rate = np.where(moving, op.cell_shear_rate(u, strain, law), 0.0)
     P = disc.cell_pressure
     rigid_stress = (incidence @ np.linalg.norm(lam, axis=0)) / np.maximum(incidence @ np.ones(lam.shape[1]), 1)
     flowing_stress = law.yield_stress(P) + law.rate_viscosity(rate, P) * rate
