@@ -92,6 +92,11 @@ class Verdict:
         self.residuals, self.norms = [r], [float(np.linalg.norm(x))]
         self.message = ""
         self.failed_searches = 0
+        self.refinable = False
+        """Set where the level ends in a way a smaller step in eps may mend: its line search failed twice
+        here, or its best residual stalled (:func:`_level`). NGF on the heap at 30 deg from rest at 1e-2
+        sqrt(g/d) (the shipped continuation's first level) failed by line search after 15 iterations;
+        from 1e-1 it converges in 16."""
 
     def first(self, r) -> bool | None:
         """The verdict on the level's start, of relative residual ``r``."""
@@ -113,6 +118,7 @@ class Verdict:
             return True
         self.failed_searches = self.failed_searches + 1 if searched_out else 0
         if self.failed_searches >= FAILED_SEARCHES:
+            self.refinable = True
             self.message = (f"the line search found no step that reduces the residual ({r:.2e}) at "
                             f"{self.failed_searches} successive {self.unit}")
             return False
@@ -169,7 +175,7 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
     With ``between(law_a, law_b) -> law`` (the law halfway from one level to the next, in log eps; with
     ``law_a`` None, a level above ``law_b``) the step is controlled: a level whose best residual stalls
     (the iteration's ``stall_window``: Newton's; None for Picard, which converges linearly) or whose line
-    search fails (:data:`REFINABLE`) is given up, the iteration goes back to the last converged answer
+    search fails (:attr:`Verdict.refinable`) is given up, the iteration goes back to the last converged answer
     (or the start) and a level halfway (before the first: above it) is put in before it, at most
     :data:`REFINEMENTS` times in all; ``record.inserted`` lists them (docs/numerics.md, "Continuation
     step control")."""
@@ -189,11 +195,12 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
                 x, solves = predict(x, levels[k - 1], law)
                 rec.linear_solves += solves
             iteration.goal = tol * ref
-            x, converged = _level(system, law, x, iteration, rec, ref, tol, max_iterations, report, window)
+            x, converged, refinable = _level(system, law, x, iteration, rec, ref, tol, max_iterations, report,
+                                             window)
         except NotConvergedError as exc:  # a linear solver that gave up
             rec.message = str(exc)
             return x, rec
-        if not converged and window and rec.message.startswith(REFINABLE):
+        if not converged and window and refinable:
             # halfway from the last converged level; before the first, a level a hundredfold above it
             levels.insert(k, between(levels[k - 1] if k else None, law))
             rec.inserted.append(levels[k])
@@ -212,22 +219,16 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
     return x, rec
 
 
-REFINABLE = ("stalled", "the line search found no step")  # the messages of _level and Verdict
-"""How a level ends where a smaller step in eps may help: its best residual stalled (:func:`_level`), or
-its line search failed twice (:class:`Verdict`). NGF on the heap at 30 deg from rest at 1e-2 sqrt(g/d)
-(the shipped continuation's first level) failed by line search after 15 iterations; from 1e-1 it
-converges in 16."""
 REFINEMENTS = 6
 """Levels the step control may put in, in all (a hundredfold step halved three times is 1.8-fold)."""
-STALLED = "stalled"
 
 
 def _level(system, law, x, iteration, rec, ref, tol, max_iterations, report, window=None):
-    """Iterate on one level until its :class:`Verdict` is given; returns ``(x, converged)``, the reason in
-    ``rec.message`` where not. With ``window``, a level whose best residual has not halved over the last
-    ``window`` iterations ends too (:data:`STALLED`, for the step control of :func:`continuation`): the
+    """Iterate on one level until its :class:`Verdict` is given; returns ``(x, converged, refinable)``, the
+    reason in ``rec.message`` where not converged. With ``window``, a level whose best residual has not
+    halved over the last ``window`` iterations ends too, refinable (the step control of :func:`continuation`): the
     best, not the last, since across a non-smooth regularisation's kink (the cap) the residual rises and
-    plateaus for some steps on its way down.""" 
+    plateaus for some steps on its way down."""
     r = iteration.start(x, law) / ref
     verdict = Verdict(rec, system, law, ref, tol, iteration.unit, iteration.stall_reduction, x, r)
     done = verdict.first(r)
@@ -247,9 +248,9 @@ def _level(system, law, x, iteration, rec, ref, tol, max_iterations, report, win
         done = verdict.after(x, x_before, r, iteration.line_search_failed)
         seen = verdict.residuals
         if done is None and window and len(seen) > window and min(seen[-window:]) > 0.5 * min(seen[:-window]):
-            verdict.message = (f"{STALLED}: the level's best residual fell less than half in {window} "
+            verdict.message = (f"stalled: the level's best residual fell less than half in {window} "
                                f"{iteration.unit} ({min(seen):.2e})")
-            done = False
+            verdict.refinable, done = True, False
     if not done:
         rec.message = verdict.message
-    return x, done
+    return x, done, verdict.refinable

@@ -41,7 +41,7 @@ class DualSystem(DiscreteSystem):
         if problem.equations:
             raise ConfigError(f"solver.discretization: p1_dual: {problem.rheology.name} adds fields of its own, "
                               f"which the P1 problem does not discretise; use fv")
-        self.system, self.problem, self.momentum = system, problem, system.momentum
+        self.problem, self.momentum = problem, system.momentum
         self.op = dual_mesh_of(system.momentum)
         self.n_cells = self.op.n_cells
         self._rate = 1e-12 * problem.material.shear_rate_scale  # the first panel of energy() (a law without eps)

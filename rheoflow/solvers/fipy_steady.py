@@ -156,14 +156,14 @@ class FipySteady(Solver):
         regularisation-error estimate's first try on large grids (rheoflow.drivers.regularization_error),
         where a re-solve's Newton steps cost as much as the finest grid's own."""
         from .continuation import Record
-        from .results import build_result, to_fipy_order
+        from .results import build_result
 
         start = time.perf_counter()
         reused = self._reused(problem)
         system, linear = reused if reused else (discrete_system(problem, self.params.discretization),
                                                 linear_solver(self.params.linear_solver))
-        q0 = system.momentum.from_velocity(to_fipy_order(np.asarray(initial, float)))
-        x = tangent_predictor(system, linear, system.initial(q0, problem.rheology), previous, problem.rheology)
+        x0, _ = _start(system, problem.rheology, initial, None)
+        x = tangent_predictor(system, linear, x0, previous, problem.rheology)
         rec = Record(linear_solves=1, converged=True)
         result = build_result(system, x, rec, {"solver": self.name, "strategy": "tangent prediction in eps",
                                                "discretization": self.params.discretization,
@@ -233,14 +233,13 @@ class FipySteady(Solver):
         """``regularization.kind: none``: path following and multiplier updates (:mod:`rheoflow.solvers.exact`)."""
         from ..progress import ProgressBar
         from .exact import check_exact, exact_cell_fields, solve_exact
-        from .results import field_units, from_fipy_order, to_fipy_order
+        from .results import field_units, from_fipy_order
 
         p = self.params
         check_exact(problem)
         disc = system.momentum
         law = problem.rheology
-        x0 = (np.zeros(system.n_cells) if initial is None
-              else disc.from_velocity(to_fipy_order(np.asarray(initial, float))))
+        x0, _ = _start(system, law, initial, None)
         linear = linear_solver(p.linear_solver)
         with ProgressBar(1, label="rheoflow exact", enabled=None if p.progress else False) as bar:
             u, lam, strain, rec = solve_exact(system, law, x0, p.rtol, p.level_rtol, p.max_iterations or 200,
