@@ -59,6 +59,7 @@ REFERENCE_Q_STAR = 19.013  # FV regularised Richardson limit of 144 x 160 ... 57
 BASE = ["geometry.depth=0.07526", "solver.rtol=1e-8", "solver.progress=false"]
 EXACT = ["rheology.regularization={kind: none}", "solver.continuation=null"]
 P1 = ["solver.discretization=p1_dual"]
+FV = ["solver.discretization=fv"]  # explicit: the default (auto) is P1 for mu(I) on uniform grids
 NEWTONIAN = ["rheology={model: newtonian}"]
 CSV_FIELDS = ["law", "configuration", "label", "nx", "nz", "value", "regularization_error", "iterations",
               "linear_solves", "wall_time_s", "repeats", "converged", "route", "discretization", "message"]
@@ -81,13 +82,13 @@ class Configuration:
 
 
 CONFIGURATIONS = [
-    Configuration("mu_i", "fv_reg", "FV, regularised", ()),
+    Configuration("mu_i", "fv_reg", "FV, regularised", tuple(FV)),
     Configuration("mu_i", "p1_reg", "P1, regularised", tuple(P1)),
-    Configuration("mu_i", "fv_exact", "FV, exact", tuple(EXACT)),
+    Configuration("mu_i", "fv_exact", "FV, exact", tuple(EXACT + FV)),
     Configuration("mu_i", "p1_exact", "P1, exact", tuple(EXACT + P1)),
     # its exact solve stalls from 144 x 160 on (docs/discretization.md): not run at 576 x 640, ~10 min for no answer
     Configuration("mu_i", "p1_exact_mirror", "P1, exact, surface nodes (experiment)", tuple(EXACT + P1), True, 288),
-    Configuration("newtonian", "fv", "FV", tuple(NEWTONIAN), finest=288),
+    Configuration("newtonian", "fv", "FV", tuple(NEWTONIAN + FV), finest=288),
     Configuration("newtonian", "p1", "P1", tuple(NEWTONIAN + P1), finest=288),
     Configuration("newtonian", "p1_mirror", "P1, surface nodes (experiment)", tuple(NEWTONIAN + P1), True, 288),
 ]

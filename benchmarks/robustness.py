@@ -136,8 +136,7 @@ def heap_case(family, law, route, disc, theta, rtol, cells=(72, 80), depth=DEPTH
         sets.append(depth)
     if tuple(cells) != (72, 80):
         sets.append(f"solver.cells=[{cells[0]}, {cells[1]}]")
-    if disc != "fv":
-        sets.append(f"solver.discretization={disc}")
+    sets.append(f"solver.discretization={disc}")  # explicit: auto would take P1 for a yield-stress law
     labels = {"theta": theta, "cells": f"{cells[0]}x{cells[1]}", "depth": "W" if depth else "auto",
               "disc": disc, "rtol": rtol}
     return Case(family, "heap", tuple(sets), ("Q_star",), law, route, labels=labels, **kw)
@@ -253,8 +252,7 @@ def split_bottom_cases(quick: bool) -> list[Case]:
 
 def split_case(law, route, disc, rtol, extra=(), cells=None, family="split_bottom") -> Case:
     sets = law_sets(law, route) + list(extra) + [f"solver.rtol={rtol:g}"]
-    if disc != "fv":
-        sets.append(f"solver.discretization={disc}")
+    sets.append(f"solver.discretization={disc}")  # explicit: auto would take P1 for a yield-stress law
     if cells:
         sets.append(f"solver.cells=[{cells[0]}, {cells[1]}]")
     labels = {"cells": f"{cells[0]}x{cells[1]}" if cells else "112x48", "disc": disc, "rtol": rtol}

@@ -27,6 +27,16 @@ def main_diagnostics(result) -> list[tuple[str, str]]:
     return rows
 
 
+def solver_text(a) -> str:
+    """The ``solver`` row of a result's reports: solver, strategy and, on a mesh, the discretisation
+    (``(auto)`` where ``solver.discretization: auto`` chose it)."""
+    text = " ".join(filter(None, (str(a.get("solver", "?")), a.get("strategy"))))
+    if "discretization" in a and a.get("solver") != "analytic":
+        text += f" on {a['discretization']}" + (" (auto)" if str(a.get("discretization_choice", "")).startswith("auto")
+                                               else "")
+    return text
+
+
 def _rows(result) -> list[tuple[str, str]]:
     a = result.attrs
     dims = result.dims
@@ -35,8 +45,7 @@ def _rows(result) -> list[tuple[str, str]]:
     if len(result.residual_history):
         outcome += f", residual {result.residual:.2e}"
     rows = [("scene", str(a.get("geometry", "?"))), ("law", str(a.get("rheology", "?"))),
-            ("solver", f"{a.get('solver', '?')} {a.get('strategy', '')}".strip()
-             + (f" on {a['discretization']}" if "discretization" in a and a.get("solver") != "analytic" else "")),
+            ("solver", solver_text(a)),
             ("grid", grid),
             ("converged", outcome)]
     if result.time:

@@ -256,15 +256,15 @@ class Result:
 
     def summary(self) -> str:
         """The full text report ``rheoflow run`` prints (``repr`` is the short one)."""
+        from .display import solver_text
+
         a, d = self.attrs, self.diagnostics
         grid = " x ".join(str(len(v)) for v in self.mesh.values())
         rows = [
             ("model", a.get("rheology_description", a.get("rheology"))),
             ("scene", a.get("geometry_description", a.get("geometry"))),
             ("grid", f"{grid} cells ({a.get('reduction', '')})"),
-            ("solver", f"{' '.join(filter(None, (a.get('solver'), a.get('strategy'))))}"
-                       + (f" on {a['discretization']}" if "discretization" in a and a.get("solver") != "analytic" else "")
-                       + f"; regularisation {a.get('regularization')}"),
+            ("solver", f"{solver_text(a)}; regularisation {a.get('regularization')}"),
             ("converged", f"{self.converged} after {self.iterations} iterations, {a.get('linear_solves', '?')} "
                           f"linear solves, relative residual {self.residual:.2e} ({a.get('message', '')})"
              if a.get("solver") != "analytic" else f"{self.converged}: analytic, no solve; {a.get('method', 'exact')}"),

@@ -93,7 +93,8 @@ def test_annulus_inner_cell_is_the_quadrature_rate_at_the_imposed_stress(model, 
 
 def heap(cells):
     return rheoflow.run({"geometry": {"kind": "heap", "width": W, "theta_deg": 22.6, "symmetry": True,
-                                      "depth": W}, "solver": {"cells": list(cells), "rtol": 1e-10}})
+                                      "depth": W}, "solver": {"cells": list(cells), "rtol": 1e-10,
+                                                              "discretization": "fv"}})  # FV's top row
 
 
 def top_row_ratio(coarse, fine):

@@ -69,7 +69,8 @@ def test_each_depth_of_the_automatic_depth_draws_under_its_own_label(monkeypatch
     tty = Terminal()
     monkeypatch.setattr(sys, "stderr", tty)
     monkeypatch.setenv("COLUMNS", "200")
-    r = rheoflow.run({"geometry": {"kind": "heap", "width": 0.02, "theta_deg": 30.0}, "solver": {"cells": [8, 8]}})
+    r = rheoflow.run({"geometry": {"kind": "heap", "width": 0.02, "theta_deg": 30.0},
+                      "solver": {"cells": [8, 8], "discretization": "fv"}})  # FV deepens this domain twice
     bar = re.compile(r"^(rheoflow newton \[depth ([0-9.e+-]+) m\]) \[[#.]+\] +([0-9.]+)%")
     draws = [bar.match(d) for d in tty.getvalue().split("\r") if d.strip()]
     assert draws and all(draws)

@@ -14,8 +14,8 @@ def test_coarsening_keeps_every_other_face_and_the_extent():
     assert np.allclose(coarsen(odd).faces, [0.0, 0.4, 0.8, 1.0])
 
 
-def _heap(cells, **solver):
-    return {"geometry": {"kind": "heap", "depth": 0.02}, "solver": {"cells": cells, **solver}}
+def _heap(cells, **solver):  # FV: grid sequencing is built on its faces (auto would take P1 here)
+    return {"geometry": {"kind": "heap", "depth": 0.02}, "solver": {"cells": cells, "discretization": "fv", **solver}}
 
 
 def test_the_hierarchy_stops_at_the_coarsest_size():

@@ -33,8 +33,6 @@ REFUSED = [  # (config, what the one line names)
     (config({"strategy": "picard", "sequencing": True}), ["solver.sequencing", "solver.strategy: picard"]),
     (config({"discretization": "p1_dual", "strategy": "picard", "cells": [16, 20]}, geometry=HEAP),
      ["solver.discretization: p1_dual", "picard"]),
-    (config({"discretization": "p1_dual", "linearization": "primal_dual", "cells": [16, 20]}, geometry=HEAP),
-     ["solver.linearization: primal_dual", "solver.discretization: p1_dual"]),
     (config({"discretization": "p1_dual", "sequencing": True, "cells": [16, 20]}, geometry=HEAP),
      ["solver.sequencing: true", "solver.discretization: p1_dual"]),
     (config({"discretization": "p1_dual"}), ["solver.discretization: p1_dual", "inclined_plane is 1-D"]),
@@ -104,6 +102,41 @@ def test_the_regularised_route_runs_on_either_discretisation_and_its_eps_limit_i
         assert 1 / 3 < shipped.diagnostics["regularization_error"] / true < 3, (d, true)
     fv, p1 = (heap_exact(d, 1e-10).diagnostics["Q_star"] for d in ("fv", "p1_dual"))
     assert abs(fv / p1 - 1) > 1e-2
+
+
+def test_auto_takes_p1_for_a_yield_stress_law_on_a_uniform_grid_and_fv_elsewhere_saying_why():
+    cases = [  # (solver, geometry, model, chosen, a word of the reason)
+        ({"cells": [16, 20]}, HEAP, "mu_i", "p1_dual", "yield-stress law"),
+        ({"cells": [16, 20]}, HEAP, "newtonian", "fv", "no yield stress"),
+        ({"cells": [16, 20]}, {**HEAP, "surface_grading": 2.0}, "mu_i", "fv", "graded grid"),
+        ({"cells": [16, 20], "sequencing": True}, HEAP, "mu_i", "fv", "solver.sequencing"),
+        ({"cells": [16, 20], "strategy": "picard"}, HEAP, "mu_i", "fv", "picard"),
+        ({"cells": [400, 201]}, HEAP, "mu_i", "fv", "40200 cells, above 40000"),  # the half channel solved
+        ({"cells": 40}, INCLINE, "mu_i", "fv", "1-D grid"),
+    ]
+    from rheoflow.solvers.options import chosen_discretization
+
+    for solver, geometry, model, chosen, why in cases:
+        cfg = load_config(config(solver, geometry=geometry, model=model))
+        scene = cfg.geometry.cls(cfg.geometry.params, cfg.material)
+        problem = scene.problem(cfg.build_rheology(), cfg.cells())
+        name, reason = chosen_discretization(cfg.solver.params, problem)
+        assert (name, why in reason, reason.startswith("auto: " + name)) == (chosen, True, True), (solver, reason)
+    r = rheoflow.run(config({"cells": [16, 20]}, geometry=HEAP))
+    assert r.attrs["discretization"] == "p1_dual" and r.attrs["discretization_choice"].startswith("auto: p1_dual")
+    assert "on p1_dual (auto)" in r.summary()
+    given = rheoflow.run(config({"cells": [16, 20], "discretization": "fv"}, geometry=HEAP))
+    assert given.attrs["discretization_choice"] == "given (solver.discretization)"
+
+
+def test_p1_primal_dual_and_primal_newton_reach_one_answer_the_primal_dual_in_fewer_steps():
+    runs = {lin: rheoflow.run(config({"cells": [36, 40], "discretization": "p1_dual", "linearization": lin,
+                                      "regularization_error": False}, geometry=HEAP))
+            for lin in ("primal", "primal_dual")}
+    pd, primal = runs["primal_dual"], runs["primal"]
+    assert pd.converged and primal.converged and "dual triangle variable" in pd.attrs["newton_linearization"]
+    assert pd.diagnostics["Q_star"] == pytest.approx(primal.diagnostics["Q_star"], rel=1e-9)
+    assert pd.iterations < 0.7 * primal.iterations, (pd.iterations, primal.iterations)  # measured 21 vs 51 at 72 x 80
 
 
 def test_p1_refuses_a_law_with_fields_of_its_own_in_one_line(cli, tmp_path):

@@ -39,7 +39,7 @@ def test_fig3_config_says_why_its_q_star_differs_from_the_paper():
     from pathlib import Path
 
     text = (Path(__file__).parents[1] / "configs" / "heap" / "jop2006_fig3.yaml").read_text()
-    assert "Q* = 15.2" in text and "19.67" in text and "docs/heap.md" in text and "22.43 deg" in text
+    assert "Q* = 15.2" in text and "19.07" in text and "19.67" in text and "docs/heap.md" in text and "22.43 deg" in text
 
 
 def test_bench_refuses_an_existing_report_before_measuring(cli, tmp_path, monkeypatch):

@@ -259,7 +259,7 @@ def test_2d_mu_i_heap_start_up_warns_about_the_ill_posed_region_and_reaches_the_
         warnings.simplefilter("error")  # rheoflow.run records the solver's IllPosedWarning in the result instead
         r = heap("mu_i", "fipy_transient", t_end=100.0, output_times=[0.01])
     assert [w for w in r.warnings if "ill-posed region" in w] == [r.attrs["transient_notes"]]
-    steady = heap("mu_i", "fipy")
+    steady = heap("mu_i", "fipy", discretization="fv")  # the transient's discretisation (auto: P1 here)
     assert r.attrs["steady_state_reached"] and r.fields["ill_posed"].shape == (12, 24)
     # snapshots describe the same domain as /fields: the half channel solved, mirrored about W/2
     assert r.fields["ill_posed"].any() and r.snapshots["ill_posed"].shape == (1, 12, 24)

@@ -2,14 +2,17 @@
 # phi = 0.6) flowing on a static heap between rough sidewalls W = 142 d apart, free surface at 22.6 deg.
 # The paper used a 71 x 80 grid over the full width; here the half channel (mirror symmetry about the
 # centre plane) is solved on 36 x 80 cells, i.e. 72 x 80 over the full width.
-# Paper: Q* = 15.2; this run gives Q* = 19.67, the bulk flux (1/W) int int u dy dz. The paper's number
-# follows another convention, sqrt(phi) times the bulk flux (the grain flux of the flow that one density
-# in both P and I gives; docs/heap.md, "The paper's Q*: which convention"):
-#   --set geometry.flux_convention=jop2006      gives Q* = 15.23 (+0.2 %; grid-converged 14.73, -3.1 %)
-# and its inverse mode finds 15.2 at 22.598 deg (the paper: 22.6), where in the bulk convention
-# (--set geometry.theta_deg=null --set geometry.Q_star=15.2) 15.2 is found at 22.43 deg, 0.17 deg below
-# the paper's slope. This config keeps the bulk convention: its Q* = 19.67 is the numerical reference of
-# docs/numerics.md, discretization.md and performance.md and of the benchmarks.
+# Paper: Q* = 15.2; this run gives Q* = 19.07, the bulk flux (1/W) int int u dy dz, on the default
+# discretisation (solver.discretization: auto takes p1_dual here: 0.30 % from the grid limit 19.013;
+# --set solver.discretization=fv gives 19.67, +3.4 %, the FV reference of docs/numerics.md,
+# discretization.md and performance.md, measured before auto was the default). The paper's number follows another
+# convention, sqrt(phi) times the bulk flux (the grain flux of the flow that one density in both P and I
+# gives; docs/heap.md, "The paper's Q*: which convention"):
+#   --set geometry.flux_convention=jop2006      gives Q* = 14.77 (-2.8 %; grid-converged 14.73, -3.1 %;
+#                                               on fv 15.23, +0.2 %)
+# and its inverse mode finds 15.2 at 22.62 deg (the paper: 22.6; fv: 22.598), where in the bulk
+# convention (--set geometry.theta_deg=null --set geometry.Q_star=15.2) 15.2 is found at 22.45 deg
+# (fv: 22.43 deg), below the paper's slope.
 material:
   d: 0.53e-3          # grain diameter [m]
   rho_s: 2500.0       # grain density [kg/m^3]

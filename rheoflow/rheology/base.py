@@ -62,6 +62,18 @@ class Rheology(ABC):
         with the analytic derivative where it is cheap."""
         return numerics.derivative(self.viscosity, shear_rate, pressure, self._rate_scale())
 
+    def potential(self, shear_rate: np.ndarray, pressure: np.ndarray) -> np.ndarray:
+        """The dissipation potential ``Phi(|gd|, P) = int_0^|gd| eta(t, P) t dt`` [Pa/s] of the
+        regularised law, whose derivative in ``|gd|`` is the stress ``eta |gd|`` (the convex energy of
+        the P1 problems, docs/numerics.md). By default by quadrature (:func:`.numerics.potential`);
+        override with the closed form where it is cheap."""
+        return numerics.potential(self.viscosity, shear_rate, pressure, self._potential_scale())
+
+    def _potential_scale(self) -> float:
+        """The first quadrature panel of :meth:`potential`: the regularisation scale, or a rate far below
+        the law's own (``1e-12 sqrt(g/d)``) for a law without one."""
+        return max(self._rate_scale(), 1e-12 * self.material.shear_rate_scale)
+
     @abstractmethod
     def yield_stress(self, pressure: np.ndarray) -> np.ndarray:
         """Stress |tau| [Pa] below which the material does not flow (0 for a fluid)."""
@@ -194,6 +206,16 @@ class YieldStressLaw(Rheology):
     def rate_viscosity_derivative(self, shear_rate: np.ndarray, pressure: np.ndarray) -> np.ndarray:
         """d eta_rate / d|gd| [Pa s^2]; by default finite differences of ``rate_viscosity``."""
         return numerics.derivative(self.rate_viscosity, shear_rate, pressure, self._rate_scale())
+
+    def potential(self, shear_rate, pressure):
+        """``tau_y(P) Psi_eps(|gd|) + Phi_rate(|gd|, P)``: the yield part in closed form
+        (:meth:`Regularization.potential`), the rate part by :meth:`rate_potential`."""
+        return (self.yield_stress(pressure) * self.regularization.potential(shear_rate)
+                + self.rate_potential(shear_rate, pressure))
+
+    def rate_potential(self, shear_rate, pressure):
+        """``int_0^|gd| eta_rate(t, P) t dt`` [Pa/s]; by default by quadrature (:func:`.numerics.potential`)."""
+        return numerics.potential(self.rate_viscosity, shear_rate, pressure, self._potential_scale())
 
     def _flow_excess(self, shear_rate, pressure):
         # the excess over the yield stress without the cancellation of tau_y r |gd| - tau_y

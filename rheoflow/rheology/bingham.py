@@ -36,6 +36,10 @@ class Bingham(YieldStressLaw):
     def rate_viscosity_derivative(self, shear_rate, pressure):
         return np.zeros(np.broadcast(shear_rate, pressure).shape)
 
+    def rate_potential(self, shear_rate, pressure):
+        """``eta_p |gd|^2 / 2``."""
+        return 0.5 * self.params.plastic_viscosity * np.square(shear_rate) * np.ones(np.shape(pressure))
+
     def shear_rate(self, stress, pressure):
         """|gd| = (|tau| - tau_y)/eta_p above the yield stress, 0 below."""
         stress = np.asarray(stress, float) * np.ones(np.shape(pressure))

@@ -44,6 +44,10 @@ class DruckerPrager(YieldStressLaw):
     def rate_viscosity_derivative(self, shear_rate, pressure):
         return np.zeros(np.broadcast(shear_rate, pressure).shape)
 
+    def rate_potential(self, shear_rate, pressure):
+        """``eta_N |gd|^2 / 2``."""
+        return 0.5 * self.params.viscosity * np.square(shear_rate) * np.ones(np.shape(pressure))
+
     def shear_rate(self, stress, pressure):
         """|gd| = (|tau| - mu_s P - c)/eta_N above the yield stress, 0 below."""
         excess = np.asarray(stress, float) - self.yield_stress(pressure)

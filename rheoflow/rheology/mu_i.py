@@ -88,3 +88,15 @@ class MuI(FrictionLaw, YieldStressLaw):
     def rate_viscosity_derivative(self, shear_rate, pressure):
         dmu, dsr, pressure, den = self._parts(shear_rate, pressure)
         return -dmu * dsr**2 * pressure / den**2
+
+    def rate_potential(self, shear_rate, pressure):
+        """``int_0^s eta_rate t dt = dmu P (a/b) (x - ln(1 + x))``, ``x = b s/a``, ``a = I0 sqrt(P)``,
+        ``b = d sqrt(rho_s)`` (``eta_rate = dmu P b/(a + b s)``); its series below ``x = 1e-3``."""
+        p = self.params
+        dmu, dsr, pressure, _ = self._parts(shear_rate, pressure)
+        a = p.I0 * np.sqrt(pressure)
+        s = np.abs(np.asarray(shear_rate, float))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = np.where(a > 0, dsr * s / np.where(a > 0, a, 1.0), 0.0)
+            tail = np.where(x < 1e-3, x * x * (0.5 - x / 3.0 + x * x / 4.0), x - np.log1p(np.maximum(x, 1e-3)))
+        return dmu * pressure * a / dsr * tail

@@ -34,6 +34,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..schema import StrictModel
+from . import numerics
 from .base import Rheology, at_pressure
 from .wellposedness import FrictionLaw, log_slope, lower_root
 
@@ -139,6 +140,14 @@ class MuIRegularized(FrictionLaw, Rheology):
     def viscosity(self, shear_rate, pressure):
         r, mu, _, pressure = self._effective(shear_rate, pressure)
         return np.where(pressure > 0, mu * pressure * r, 0.0)
+
+    def potential(self, shear_rate, pressure):
+        """By quadrature (:func:`~rheoflow.rheology.numerics.potential`), split at the rate where the
+        two branches meet (``I = I_1N``), where the friction has a corner."""
+        m = self.material
+        at = self.I_1N * np.sqrt(np.maximum(np.asarray(pressure, float), 0.0) / m.rho_s) / m.d
+        return numerics.potential(self.viscosity, shear_rate, pressure, self._potential_scale(),
+                                  kink=self.regularization.rate_of_effective(at))
 
     def viscosity_derivative(self, shear_rate, pressure):
         _, mu, nu, pressure = self._effective(shear_rate, pressure)

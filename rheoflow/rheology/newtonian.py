@@ -24,6 +24,10 @@ class Newtonian(Rheology):
     def viscosity_derivative(self, shear_rate, pressure):
         return np.zeros(np.broadcast(shear_rate, pressure).shape)
 
+    def potential(self, shear_rate, pressure):
+        """``eta |gd|^2 / 2``."""
+        return 0.5 * self.params.viscosity * np.square(shear_rate) * np.ones(np.shape(pressure))
+
     def shear_rate(self, stress, pressure):
         return np.abs(np.asarray(stress, float)) / self.params.viscosity * np.ones(np.shape(pressure))
 

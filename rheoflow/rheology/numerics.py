@@ -92,3 +92,38 @@ def invert(flow, target, pressure) -> np.ndarray:
     closed = bracket.success
     rate = np.where(closed, rate, np.where(high < 0, np.inf, np.where(low > 0, 0.0, np.nan)))
     return np.where(below, 0.0, rate)
+
+
+_GAUSS = np.polynomial.legendre.leggauss(8)
+
+
+def potential(f, shear_rate, pressure, first: float, kink=None) -> np.ndarray:
+    """``int_0^s f(t, P) t dt`` at ``s = |gd|`` (the dissipation potential of a viscosity ``f``) by
+    8-point Gauss-Legendre on the panels ``[0, e], [e, 10 e], [10 e, 100 e], ...`` up to ``s``, ``e =
+    first`` the rate where the viscosity turns (the regularisation scale): the integrand is smooth on
+    each panel (about 1e-6 relative on the built-in laws). ``kink`` (per point, or None) is a rate where
+    ``f`` has a corner (a branch junction): the integral is split there, ``[0, k]`` as above and
+    ``[k, s]`` on ``[k, 10 k], [10 k, 100 k], ...``; across a corner inside a panel the rule falls to
+    about 1e-4. Vectorised over the points; most stop after one or two panels (rigid, creeping)."""
+    s, P = np.broadcast_arrays(np.abs(np.asarray(shear_rate, float)), np.asarray(pressure, float))
+    shape, s, P = s.shape, s.ravel(), P.ravel()
+    if kink is None:
+        return _panels(f, np.zeros_like(s), s, P, np.minimum(s, first)).reshape(shape)
+    k = np.minimum(s, np.broadcast_to(np.asarray(kink, float), shape).ravel())
+    below = _panels(f, np.zeros_like(s), k, P, np.minimum(k, first))
+    return (below + _panels(f, k, s, P, np.minimum(s, 10 * k))).reshape(shape)
+
+
+def _panels(f, lo, end, P, hi) -> np.ndarray:
+    """``int_lo^end f t dt``, the first panel ``[lo, hi]``, each next one ending at ten times its start."""
+    x, w = _GAUSS
+    lo, hi = lo.copy(), hi.copy()
+    total = np.zeros_like(lo)
+    on = np.flatnonzero(hi > lo)
+    while on.size:
+        a, b = lo[on], hi[on]
+        t = a + 0.5 * (b - a) * (x[:, None] + 1)
+        total[on] += 0.5 * (b - a) * (w[:, None] * f(t, np.broadcast_to(P[on], t.shape)) * t).sum(axis=0)
+        lo[on], hi[on] = b, np.minimum(end[on], 10 * b)
+        on = on[hi[on] > lo[on]]
+    return total

@@ -77,6 +77,40 @@ class Regularization:
             return np.where(gd > self.eps, -1.0 / np.maximum(gd, self.eps) ** 2, 0.0)
         return -1.0 / np.maximum(gd, _TINY) ** 2
 
+    def potential(self, gd: np.ndarray) -> np.ndarray:
+        """``Psi(|gd|) = int_0^|gd| r(t) t dt``, the yield part's dissipation potential per unit yield
+        stress: ``sqrt(gd^2 + eps^2) - eps`` (Bercovier-Engelman), ``gd - eps (1 - exp(-gd/eps))``
+        (Papanastasiou), ``gd^2/(2 eps)`` below eps and ``gd - eps/2`` above (cap), ``|gd|`` (none);
+        each written without cancellation at small ``gd/eps``."""
+        gd = np.abs(np.asarray(gd, float))
+        e = self.eps
+        if self.kind == "bercovier_engelman":
+            return gd * gd / (np.sqrt(gd * gd + e * e) + e)
+        if self.kind == "papanastasiou":
+            x = gd / e
+            safe = np.maximum(x, _SERIES_BELOW)
+            exact = safe + np.expm1(-safe)
+            series = x * x / 2.0 - x**3 / 6.0 + x**4 / 24.0
+            return e * np.where(x < _SERIES_BELOW, series, exact)
+        if self.kind == "cap":
+            return np.where(gd < e, gd * gd / (2 * np.maximum(e, _TINY)), gd - e / 2)
+        return gd
+
+    def rate_of_effective(self, rate: np.ndarray) -> np.ndarray:
+        """The ``|gd|`` whose effective rate ``1/r(|gd|)`` is ``rate`` (0 where ``rate`` is below the
+        smallest effective rate, ``eps``): ``sqrt(rate^2 - eps^2)`` (Bercovier-Engelman), ``rate``
+        above eps (cap, none), the root of ``s = rate (1 - exp(-s/eps))`` (Papanastasiou, by Newton)."""
+        t = np.abs(np.asarray(rate, float))
+        e = self.eps
+        if self.kind == "bercovier_engelman":
+            return np.sqrt(np.maximum(t * t - e * e, 0.0))
+        if self.kind == "papanastasiou":
+            s = t.copy()
+            for _ in range(30):  # from above: h(s) = s - t (1 - exp(-s/e)) is convex, Newton is monotone
+                s = np.maximum(s - (s + t * np.expm1(-s / e)) / (1 - t / e * np.exp(-s / e)), 0.0)
+            return np.where(t > e, s, 0.0)
+        return np.where(t > e, t, 0.0)
+
     def describe(self) -> str:
         return "none" if self.kind == "none" else f"{self.kind} (eps = {self.eps:.3g} 1/s)"
 

@@ -232,10 +232,15 @@ class DualMesh:
 
     def jacobian(self, r, iso, aniso, unit):
         """``d balance / d u`` for ``d lam/d g = r (iso I + aniso unit unit^T)`` per triangle."""
-        c = -self.weights * r
-        ca = c * aniso  # the anisotropic part: sum_kl unit_k unit_l b_ak b_bl
-        data = self._maps[0] @ (c * iso + ca * unit[0] ** 2) + self._maps[1] @ (c * iso + ca * unit[1] ** 2) \
-            + self._maps[2] @ (ca * unit[0] * unit[1])
+        along = r * aniso
+        return self.assemble(r * iso + along * unit[0] ** 2, r * iso + along * unit[1] ** 2,
+                             along * unit[0] * unit[1])
+
+    def assemble(self, m00, m11, m01):
+        """``d balance / d u = -sum_T w_T b_T^T M_T b_T`` for the symmetric ``d lam/d g = M_T`` per
+        triangle, given by its entries ``(M_00, M_11, M_01)``."""
+        w = -self.weights
+        data = self._maps[0] @ (w * m00) + self._maps[1] @ (w * m11) + self._maps[2] @ (w * m01)
         return sp.csc_matrix((data, self._indices, self._indptr), shape=(self.n_cells, self.n_cells))
 
     def floor(self, u, r) -> float:

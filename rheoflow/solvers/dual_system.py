@@ -21,7 +21,6 @@ from .discrete import DiscreteSystem
 from .results import cell_fields, from_fipy_order
 
 _TINY = 1e-300
-_GAUSS = np.polynomial.legendre.leggauss(8)
 
 
 class DualSystem(DiscreteSystem):
@@ -44,7 +43,6 @@ class DualSystem(DiscreteSystem):
         self.problem, self.momentum = problem, system.momentum
         self.op = dual_mesh_of(system.momentum)
         self.n_cells = self.op.n_cells
-        self._rate = 1e-12 * problem.material.shear_rate_scale  # the first panel of energy() (a law without eps)
 
     def _stress(self, u, law):
         g = self.op.gradient(u)
@@ -61,25 +59,19 @@ class DualSystem(DiscreteSystem):
         unit = g / np.maximum(mag, _TINY)
         return self.op.balance(u, eta * g), self.op.jacobian(np.ones_like(eta), eta, stiff, unit)
 
+    def primal_dual(self):
+        """The primal-dual Newton linearisation on the triangles
+        (:class:`~rheoflow.solvers.primal_dual.TrianglePrimalDual`)."""
+        from .primal_dual import TrianglePrimalDual
+
+        return TrianglePrimalDual(self.op)
+
     def energy(self, u, law) -> float:
-        """``sum_T w_T Phi(|g_T|) - f.u``, ``Phi(s) = int_0^s eta(t) t dt`` the law's dissipation potential,
-        whose gradient is ``-residual`` (it steers the line search only). ``Phi`` by 8-point Gauss-Legendre
-        on the panels ``[0, e], [e, 10e], [10e, 100e], ...`` up to ``s`` (``e`` the regularisation scale, where
-        the regularised yield stress turns): the integrand is smooth on each."""
+        """``sum_T w_T Phi(|g_T|, P_T) - f.u``, ``Phi`` the law's dissipation potential
+        (:meth:`~rheoflow.rheology.base.Rheology.potential`), whose gradient is ``-residual`` (it steers
+        the line search only)."""
         g = self.op.gradient(u)
-        s = np.linalg.norm(g, axis=0)
-        P = self.op.pressure
-        x, w = _GAUSS
-        phi = np.zeros_like(s)
-        lo, hi = np.zeros_like(s), np.minimum(s, max(law.regularization.eps, self._rate))
-        on = np.flatnonzero(hi > lo)
-        while on.size:  # the triangles whose panels reach further (most stop after one or two: rigid, creeping)
-            a, b = lo[on], hi[on]
-            t = a + 0.5 * (b - a) * (x[:, None] + 1)
-            phi[on] += 0.5 * (b - a) * (w[:, None] * law.viscosity(t, np.broadcast_to(P[on], t.shape)) * t).sum(axis=0)
-            lo[on], hi[on] = b, np.minimum(s[on], 10 * b)
-            on = on[hi[on] > lo[on]]
-        return float(np.sum(self.op.weights * phi) - self.op.force @ u)
+        return float(self.op.weights @ law.potential(np.linalg.norm(g, axis=0), self.op.pressure) - self.op.force @ u)
 
     def reference_norm(self, law) -> float:
         """|R(u = 0)|_2: the driving forces (body force and wall motion), the scale of every relative residual."""

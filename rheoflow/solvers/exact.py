@@ -251,18 +251,15 @@ class ProximalSystem(DiscreteSystem):
         """The augmented Lagrangian minimised over ``d``, ``L(u) = sum w psi - force.u`` with
         ``psi = Phi(s) + tau_y s + (|Pi(q)|^2 - |lam|^2)/(2 r)``, whose gradient is ``-residual`` (on an
         operator whose balance is a gradient: :class:`~rheoflow.solvers.dual_mesh.DualMesh`).
-        ``Phi(s) = int_0^s eta_rate(t) t dt`` by 8-point Gauss-Legendre quadrature (exact for Bingham;
-        for mu(I) within 1.6e-5 of Phi at s = 1e-8 ... 1e2 1/s, P = 1 ... 1e3 Pa, 4 points: 2.5e-3). It only
-        steers the line search."""
+        ``Phi(s) = int_0^s eta_rate(t) t dt`` the law's rate potential (:meth:`~rheoflow.rheology.base.
+        YieldStressLaw.rate_potential`: closed forms for mu(I), Bingham and Drucker-Prager, else panelled
+        quadrature; the single 8-point panel it replaces was 1.6e-5 off for mu(I)). It only steers the
+        line search."""
         q, lam, s, yielded = self.project(level, self.op.gradient(u))
         psi = (np.einsum("kf,kf->f", lam, lam) - np.einsum("kf,kf->f", level.lam, level.lam)) / (2 * level.r)
         on = np.flatnonzero(yielded)
         if len(on):
-            x, w = _GAUSS
-            t = 0.5 * s[on][None, :] * (x[:, None] + 1)
-            P = np.broadcast_to(self.op.pressure[on], t.shape)
-            phi = 0.5 * s[on] * (w[:, None] * self.law.rate_viscosity(t, P) * t).sum(axis=0)
-            psi[on] += phi + self.tau_y[on] * s[on]
+            psi[on] += self.law.rate_potential(s[on], self.op.pressure[on]) + self.tau_y[on] * s[on]
         return float(np.sum(self.op.weights * psi) - self.op.force @ u)
 
     def residual_and_jacobian(self, u, level):
@@ -417,7 +414,6 @@ def path_following(system, law, x0, rtol, level_rtol, max_iterations, linear, li
     return x, stress, np.where(rigid, 0.0, g), rec
 
 
-_GAUSS = np.polynomial.legendre.leggauss(8)
 
 
 def _support(strain, rtol, rate):

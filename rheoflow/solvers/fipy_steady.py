@@ -32,6 +32,7 @@ from ..schema import Int, StrictModel
 from .base import Cells, CellsField, LinearSolverField, LinearSolverName, ThreadsField, Solver, linear_solver
 from .build import build_system, discrete_system
 from .elimination import FROM as ELIMINATION_FROM
+from .options import P1_UP_TO, chosen_discretization
 from .routes import SEQUENCING_FROM, NewtonRoute, PicardRoute, tangent_predictor
 
 
@@ -62,11 +63,14 @@ class FipyParams(StrictModel):
                             f"(true/false); auto = on for Newton on 2-D Cartesian single-field grids of at least "
                             f"{SEQUENCING_FROM} cells")
     sequencing_coarsest: Int = Field(16, ge=2, description="cells per axis of the coarsest sequencing grid")
-    discretization: Literal["fv", "p1_dual"] = Field(
-        "fv", description="the discrete problem: fv = cell-centred finite volumes on the FiPy grid (every "
-                          "route); p1_dual = P1 elements on the dual triangulation of a 2-D grid's cell "
-                          "centres (Newton, regularised or exact, single-field laws); recorded in every "
-                          "result, never switched by the run (docs/numerics.md, 'Routes and options')")
+    discretization: Literal["auto", "fv", "p1_dual"] = Field(
+        "auto", description="the discrete problem: fv = cell-centred finite volumes on the FiPy grid (every "
+                            "route); p1_dual = P1 elements on the dual triangulation of a 2-D grid's cell "
+                            "centres (Newton, regularised or exact, single-field laws, walls and free sides); "
+                            f"auto = p1_dual for a yield-stress law where it applies, up to {P1_UP_TO} cells, "
+                            "else fv; the one used "
+                            "and why recorded in every result, never switched by the run (docs/numerics.md, "
+                            "'Routes and options'; docs/discretization.md)")
     elimination: bool | Literal["auto"] = Field(
         "auto", description="nonlinear elimination (rheoflow.solvers.elimination): local Newton steps on the "
                             "residual's support before each global step (true/false); auto = on for the "
@@ -175,8 +179,10 @@ class FipySteady(Solver):
         predictor moves ``initial`` to first order in eps (:func:`tangent_predictor`: 10 -> 7 steps).
         Newton, with the primal-dual Jacobian where it applies, whatever the configured strategy:
         Picard would need hundreds of sweeps, the primal Jacobian 200 steps, for this one level."""
+        # the discretisation of the solve it re-solves (chosen under the configured strategy and options)
         quiet = self.params.model_copy(update={"continuation": [], "progress": False, "strategy": "newton",
-                                               "linearization": "auto", "sequencing": False})
+                                               "linearization": "auto", "sequencing": False,
+                                               "discretization": chosen_discretization(self.params, problem)[0]})
         return self._solve(problem, initial, quiet, previous, fields, reuse=True)
 
     def predict(self, problem: Problem, initial: np.ndarray, previous) -> Result:
@@ -190,13 +196,13 @@ class FipySteady(Solver):
 
         start = time.perf_counter()
         reused = self._reused(problem)
-        system, linear = reused if reused else (discrete_system(problem, self.params.discretization),
-                                                linear_solver(self.params.linear_solver))
+        name, why = chosen_discretization(self.params, problem)
+        system, linear = reused if reused else (discrete_system(problem, name), linear_solver(self.params.linear_solver))
         x0, _ = _start(system, problem.rheology, initial, None)
         x = tangent_predictor(system, linear, x0, previous, problem.rheology)
         rec = Record(linear_solves=1, converged=True)
         result = build_result(system, x, rec, {"solver": self.name, "strategy": "tangent prediction in eps",
-                                               "discretization": self.params.discretization,
+                                               "discretization": name, "discretization_choice": why,
                                                "linear_solver": linear.describe(),
                                                "message": "first-order prediction in eps (one linear solve)"})
         result.wall_time_s = time.perf_counter() - start
@@ -228,14 +234,16 @@ class FipySteady(Solver):
         from ..progress import ProgressBar
         from .results import build_result
 
+        name, why = chosen_discretization(p, problem)
+        p = p.model_copy(update={"discretization": name})
         if problem.kind == "plane":
-            return self._solve_plane(problem, p)
+            return self._solve_plane(problem, p, why)
         start = time.perf_counter()
         reused = self._reused(problem) if reuse else None
         self._kept = None
         law = problem.rheology
         if law.exact_yield:  # a yield-stress law, solved exactly
-            return self._solve_exact(problem, build_system(problem), initial, start)
+            return self._solve_exact(problem, build_system(problem), initial, start, p, why)
         system = reused[0] if reused else discrete_system(problem, p.discretization)
         levels, scales = continuation_levels(law, problem.material.shear_rate_scale, p.continuation)
         x0, warm = _start(system, law, initial, fields)
@@ -249,7 +257,8 @@ class FipySteady(Solver):
         settings = route.settings(system, grids, rec)  # after the solve: an automatic choice names what it used
         self._kept = route.kept
         result = build_result(system, x, rec, {
-            "solver": self.name, "strategy": p.strategy, "discretization": p.discretization, "rtol": p.rtol,
+            "solver": self.name, "strategy": p.strategy, "discretization": p.discretization,
+            "discretization_choice": why, "rtol": p.rtol,
             "level_rtol": p.level_rtol,
             "convergence_criterion": "relative residual |R|_2 / |R(u=0)|_2", **settings,
             "continuation_scales": np.asarray(scales, float),
@@ -261,7 +270,7 @@ class FipySteady(Solver):
         result.wall_time_s = time.perf_counter() - start
         return result
 
-    def _solve_plane(self, problem, p) -> Result:
+    def _solve_plane(self, problem, p, why) -> Result:
         """An in-plane problem (:mod:`rheoflow.solvers.plane_route`): the continuation in eps on the staggered
         Stokes system, from the last in-plane answer where it is the same grid (a re-solve at another eps)."""
         from ..progress import ProgressBar
@@ -283,15 +292,16 @@ class FipySteady(Solver):
             result, x = route.run(levels, scales, _reporter(bar, problem.material.shear_rate_scale if scales else None),
                                   start, path)
         self._plane = (_grid_key(problem.axes), x) if result.converged else None
+        result.attrs["discretization_choice"] = why
         return result
 
-    def _solve_exact(self, problem, system, initial, start):
-        """``regularization.kind: none``: path following and multiplier updates (:mod:`rheoflow.solvers.exact`)."""
+    def _solve_exact(self, problem, system, initial, start, p, why):
+        """``regularization.kind: none``: path following and multiplier updates (:mod:`rheoflow.solvers.exact`)
+        on the discretisation ``p`` names (``why``: the choice, recorded)."""
         from ..progress import ProgressBar
         from .exact import check_exact, exact_cell_fields, solve_exact
         from .results import field_units, from_fipy_order
 
-        p = self.params
         check_exact(problem)
         disc = system.momentum
         law = problem.rheology
@@ -304,7 +314,7 @@ class FipySteady(Solver):
         fields = exact_cell_fields(problem, disc, u, lam, strain, p.discretization)
         message = rec.message or "converged"
         attrs = {"solver": self.name, "strategy": "exact", "discretization": p.discretization,
-                 "rtol": p.rtol, "level_rtol": p.level_rtol,
+                 "discretization_choice": why, "rtol": p.rtol, "level_rtol": p.level_rtol,
                  "convergence_criterion": "relative residual |R|_2 / |R(u=0)|_2 and compatibility defect "
                                           "|A r (g - d)|_2 / |R(u=0)|_2",
                  "exact_method": rec.method, "linear_solver": linear.describe(), "linear_solves": rec.linear_solves,

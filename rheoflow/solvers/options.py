@@ -18,8 +18,13 @@ every route without them does, and are accepted everywhere.
 """
 from __future__ import annotations
 
+import math
+
+import numpy as np
+
 from ..config import show_value
 from ..errors import ConfigError
+from ..rheology.base import YieldStressLaw
 from .linear import Banded
 
 EVERY_ROUTE = frozenset({"strategy", "cells", "rtol", "max_iterations", "progress", "threads", "discretization"})
@@ -85,7 +90,7 @@ def _check_plane(params, yield_stress, kind, scene) -> None:
     if yield_stress and kind == "none" and params.strategy == "picard":
         raise ConfigError("solver.strategy: picard has no exact yield-stress solve (rheology.regularization.kind: "
                           "none); use strategy: newton, or a regularisation kind")
-    if params.discretization != "fv":
+    if params.discretization == "p1_dual":
         raise ConfigError(f"solver.discretization: {params.discretization} has no in-plane form; geometry.kind: "
                           f"{scene} is solved on the staggered finite-volume grid (fv)")
 
@@ -95,10 +100,51 @@ def _default(value) -> str:
     return "null" if value is None else str(value).lower() if isinstance(value, bool) else str(value)
 
 
-P1_LACKS = {"linearization": "primal_dual", "sequencing": True, "elimination": True}
-"""Options of the FV Newton that the P1 problem has not (yet): the primal-dual face variable, grid
-sequencing (which needs its carried dual variable: the primal Newton lost the heap 288 x 320 sequenced on
-its 36 x 80 grid) and nonlinear elimination are built on the FV faces."""
+P1_LACKS = {"sequencing": True, "elimination": True}
+"""Options of the FV Newton that the P1 problem has not (yet): grid sequencing (which needs a carried
+dual variable on the triangles: the primal Newton lost the heap 288 x 320 sequenced on its 36 x 80 grid)
+and nonlinear elimination are built on the FV faces."""
+
+P1_UP_TO = 40000
+"""Cells up to which ``solver.discretization: auto`` takes ``p1_dual`` where it applies; above, ``fv``,
+whose grid sequence and elimination P1 lacks (docs/discretization.md, "The default")."""
+
+
+def chosen_discretization(params, problem) -> tuple[str, str]:
+    """``(name, why)``: the discretisation ``solver.discretization`` names, ``auto`` resolved for
+    ``problem``: ``p1_dual`` for a yield-stress law on a uniform 2-D single-field Newton grid of walls
+    and free sides up to :data:`P1_UP_TO` cells (where the yield surface crossing the cells holds FV to first
+    order: on the heap P1 is 11 times closer to the grid limit, docs/discretization.md), else ``fv``
+    (second order for a law without yield stress, where P1 drops the free-surface strip and is first
+    order), with the reason; recorded in the result (``discretization``, ``discretization_choice``)."""
+    if params.discretization != "auto":
+        return params.discretization, "given (solver.discretization)"
+    from .dual_mesh import unsupported
+
+    cells = math.prod(problem.shape)
+    if problem.kind == "plane":
+        why = "an in-plane scene: the staggered FV grid"
+    elif problem.dimension != 2:
+        why = "a 1-D grid, where P1 is the FV two-point scheme"
+    elif params.strategy == "picard":
+        why = "solver.strategy: picard iterates on FiPy's FV DiffusionTerm"
+    elif problem.equations:
+        why = f"{problem.rheology.name} adds fields of its own, which P1 does not discretise"
+    elif not isinstance(problem.rheology, YieldStressLaw):
+        why = f"{problem.rheology.name} has no yield stress: FV is second order there, P1 first"
+    elif any(not np.allclose(np.diff(a.faces), np.diff(a.faces)[0], rtol=1e-9, atol=0) for a in problem.axes):
+        why = ("a graded grid, where P1 is the less accurate (docs/heap.md) and loses steady flows near "
+               "mu_2 (the heap at 32 deg, surface_grading 4)")
+    elif unsupported(problem):
+        why = f"P1 {unsupported(problem)}"
+    elif any(getattr(params, key) == value for key, value in P1_LACKS.items()):
+        why = "solver." + next(k for k, v in P1_LACKS.items() if getattr(params, k) == v) + ": true is FV-only"
+    elif cells > P1_UP_TO:
+        why = f"{cells} cells, above {P1_UP_TO}, where FV's grid sequence costs less"
+    else:
+        return "p1_dual", (f"auto: p1_dual (a yield-stress law on a 2-D single-field grid of {cells} cells, "
+                           f"at most {P1_UP_TO})")
+    return "fv", f"auto: fv ({why})"
 
 
 def _check_p1(params, which, dims, scene) -> None:

@@ -51,11 +51,11 @@ class NewtonRoute(Route):
         super().__init__(problem, system, params)
         # yield-stress flows converge in about half the steps with the primal-dual Jacobian (heap
         # 36 x 80: 51 -> 35 linear solves; Bingham film: 50 -> 25; static incline: 40 -> 24)
-        applies = PrimalDual.applies(problem) and params.discretization == "fv"  # a dual variable on FV faces
+        applies = PrimalDual.applies(problem)
         if params.linearization == "primal_dual" and not applies:
             raise ConfigError(f"solver.linearization: primal_dual needs a yield-stress law with a regularisation "
                               f"on a single-field problem; {problem.rheology.name} here is not one")
-        self.linearization = PrimalDual(system.momentum) if applies and params.linearization != "primal" else None
+        self.linearization = system.primal_dual() if applies and params.linearization != "primal" else None
         self.linear = linear or linear_solver(params.linear_solver)
         self.predicted = False
         # P1 is solved on its own grid: sequenced from the interpolated coarse answer, the primal Newton
@@ -86,12 +86,11 @@ class NewtonRoute(Route):
     def _grid(self, grid):
         """The system and its Newton iteration on one grid of the sequence."""
         from .build import discrete_system
-        from .newton import PrimalDual
 
         if grid is self.problem:
             return self.system, self.iteration
         system = discrete_system(grid, self.p.discretization)
-        return system, self._newton(system, self.linearization and PrimalDual(system.momentum))
+        return system, self._newton(system, self.linearization and system.primal_dual())
 
     def run(self, levels, x0, started, progress):
         from .sequencing import sequenced

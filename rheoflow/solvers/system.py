@@ -73,6 +73,13 @@ class System(DiscreteSystem):
         self._layout = None  # BlockLayout of the coupled Jacobian
         self._start = None  # initial(None, law)
 
+    def primal_dual(self):
+        """The primal-dual Newton linearisation on this discretisation (the yield stress a dual face
+        variable of the momentum rows, :class:`~rheoflow.solvers.primal_dual.PrimalDual`)."""
+        from .primal_dual import PrimalDual
+
+        return PrimalDual(self.momentum)
+
     # -- the unknown vector ------------------------------------------------------------------------
 
     @property

@@ -172,6 +172,28 @@ class RheologyContract:
                 assert np.all(error <= 1e-6 * np.abs(exact) + 1e-9 * scale), \
                     f"{kind}: {slope} is off the finite differences by up to {np.max(error / scale):.3g} eta/|gd|"
 
+    def test_potential_is_the_stress_integral(self):
+        """The dissipation potential ``Phi(|gd|) = int_0^|gd| eta t dt`` (the P1 problems' energy): its
+        slope is the stress ``eta |gd|`` (central differences), and a closed form (``potential``, or
+        ``rate_potential`` of a yield-stress law) agrees with the quadrature default, for every
+        regularisation kind."""
+        closed = overrides(self.cls, "potential") or (issubclass(self.cls, YieldStressLaw)
+                                                      and overrides(self.cls, "rate_potential"))
+        for kind in self.kinds():
+            law = self.law(kind)
+            gd, p = self.grid()
+            if kind == "cap":  # kink at |gd| = eps: keep away from it
+                gd = np.where(np.abs(gd / EPS - 1) < 0.1, 2 * EPS, gd)
+            h = 1e-4 * gd
+            slope = (law.potential(gd + h, p) - law.potential(gd - h, p)) / (2 * h)
+            stress = law.stress(gd, p)
+            assert np.allclose(slope, stress, rtol=1e-5, atol=0), \
+                f"{kind}: d potential/d|gd| is off eta |gd| by up to {np.max(np.abs(slope / stress - 1)):.3g}"
+            if closed:
+                quadrature = numerics.potential(law.viscosity, gd, p, law._potential_scale())
+                assert np.allclose(law.potential(gd, p), quadrature, rtol=1e-5, atol=0), \
+                    f"{kind}: the closed-form potential is off the quadrature"
+
     def test_regularised_converges_to_the_law(self):
         """At fixed |gd| >= 1/s, eta_eps -> eta as eps = 10, 0.1, 0.001 1/s falls."""
         if not self.cls.needs_regularization:
