@@ -20,7 +20,7 @@ sweep:
     rheology.model: [mu_i, nonlocal_fluidity]
     geometry.fill_height: [0.01, 0.02, 0.03, 0.04, 0.05, 0.06]   # [m]
 models:
-  mu_i: {solver: {cells: [224, 40]}}
+  mu_i: {solver: {cells: [224, 40], discretization: fv}}   # as docs/cylindrical.md measured it (auto: p1_dual)
   nonlocal_fluidity: {solver: {cells: [96, 32]}}
 plots:
   - {x: fill_ratio, y: [centre_shift, band_width_over_d, band_width_scaled], reference: [centre_shift_measured],

@@ -50,6 +50,9 @@ sweep:
                            0.03, 0.035, 0.04, 0.045,
                            0.01, 0.02, 0.03, 0.04,
                            0.01, 0.03, 0.045]
+models:   # mu(I) on FV, as docs/cylindrical.md measured it: a grid sequence must not cross the 40,000 cells
+  # where solver.discretization: auto switches from p1_dual to fv (NGF is FV anyway)
+  mu_i: {solver: {discretization: fv}}
 plots:   # the finest grid that every H has, per law (docs/cylindrical.md draws the converged points)
   - {x: fill_ratio, y: [centre_shift, band_width_over_d, band_width_scaled], reference: [centre_shift_measured],
      group_by: rheology.model, where: {rheology.model: mu_i, solver.cells: [256, 128]}, name: couette_laws_mu_i}

@@ -17,7 +17,7 @@ sweep:
     rheology.model: [mu_i, nonlocal_fluidity]
     geometry.disc_angular_velocity: [0.05, 0.16, 0.5, 5.0]   # [rad/s]; the experiments' 0.16
 models:
-  mu_i: {solver: {cells: [224, 40]}}
+  mu_i: {solver: {cells: [224, 40], discretization: fv}}   # as docs/cylindrical.md measured it (auto: p1_dual)
   nonlocal_fluidity: {solver: {cells: [96, 32]}}
 plots:
   - {x: geometry.disc_angular_velocity, y: [band_width_scaled, centre_shift], group_by: rheology.model,
