@@ -157,12 +157,16 @@ def test_a_chute_that_succeeds_past_its_friction_limit_fails_the_contract():
     # on FV, whose discrete chute has a steady answer half a degree past the limit (66 m/s); on P1 (the
     # default for mu(I) on this uniform grid) the iterate grows without bound and the run ends
     # unconverged, which the contract accepts
-    runaway = contract("runaway_chute")
-    config = runaway._config
-    runaway._config = lambda *args, **kw: {**config(*args, **kw), "solver": {**config(*args, **kw)["solver"],
-                                                                          "discretization": "fv"}}
+    class OnFV(GeometryContract):
+        name = "runaway_chute"
+
+        def _config(self, *args, **kw):
+            cfg = super()._config(*args, **kw)
+            cfg["solver"]["discretization"] = "fv"
+            return cfg
+
     with pytest.raises(AssertionError, match=r"reported a converged steady answer"):
-        runaway.test_refuses_a_state_beyond_the_friction_limit()
+        OnFV().test_refuses_a_state_beyond_the_friction_limit()
 
 
 def test_the_chute_that_refuses_past_its_friction_limit_passes_the_contract():

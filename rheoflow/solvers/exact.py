@@ -414,8 +414,6 @@ def path_following(system, law, x0, rtol, level_rtol, max_iterations, linear, li
     return x, stress, np.where(rigid, 0.0, g), rec
 
 
-
-
 def _support(strain, rtol, rate):
     """The triangles or faces that yield: strain rate above ``max(rtol, SUPPORT_FLOOR)`` times the larger
     of the largest one and the material's rate ``rate`` = sqrt(g/d). The solve fixes ``d`` to that

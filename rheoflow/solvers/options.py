@@ -122,6 +122,7 @@ def chosen_discretization(params, problem) -> tuple[str, str]:
     from .dual_mesh import unsupported
 
     cells = math.prod(problem.shape)
+    lacking = [key for key, value in P1_LACKS.items() if getattr(params, key) == value]
     if problem.kind == "plane":
         why = "an in-plane scene: the staggered FV grid"
     elif problem.dimension != 2:
@@ -135,10 +136,10 @@ def chosen_discretization(params, problem) -> tuple[str, str]:
     elif any(not np.allclose(np.diff(a.faces), np.diff(a.faces)[0], rtol=1e-9, atol=0) for a in problem.axes):
         why = ("a graded grid, where P1 is the less accurate (docs/heap.md) and loses steady flows near "
                "mu_2 (the heap at 32 deg, surface_grading 4)")
-    elif unsupported(problem):
-        why = f"P1 {unsupported(problem)}"
-    elif any(getattr(params, key) == value for key, value in P1_LACKS.items()):
-        why = "solver." + next(k for k, v in P1_LACKS.items() if getattr(params, k) == v) + ": true is FV-only"
+    elif p1_cannot := unsupported(problem):
+        why = f"P1 {p1_cannot}"
+    elif lacking:
+        why = f"solver.{lacking[0]}: true is FV-only"
     elif cells > P1_UP_TO:
         why = f"{cells} cells, above {P1_UP_TO}, where FV's grid sequence costs less"
     else:

@@ -14,7 +14,39 @@ from ..rheology.base import YieldStressLaw
 from .sequencing import interpolate_faces
 
 
-class PrimalDual:
+class DualVariable:
+    """What the primal-dual linearisations share: the dual variable ``w = tau_y r(|g|) g`` of the yield
+    part of the stress (on the FV faces, :class:`PrimalDual`, or the P1 triangles,
+    :class:`TrianglePrimalDual`), its consistent start, its move after each accepted step and its
+    restart. A subclass gives the strain-rate vector of an iterate (``_strain_rate``) and of a step
+    (``_strain_step``) and the pressure where ``w`` lives (``_pressure``); its ``residual_and_jacobian``
+    sets ``_state = (g, e, tau_y, r, r')`` at the step's start."""
+
+    RESTART_BELOW = 1.0 / 64
+    w = None
+
+    def _consistent(self, g, law):
+        return law.yield_stress(self._pressure) * law.regularization.factor(np.linalg.norm(g, axis=0)) * g
+
+    def warm(self, u, law) -> None:
+        """Start the dual variable from its consistent value for ``law`` at ``u`` (the law ``u``
+        solves, e.g. at a larger eps), not for the law about to be solved: ``tau_y r(|g|) g`` of the
+        strain-rate vector ``g`` of ``u``, as ``residual_and_jacobian`` starts it."""
+        self.w = self._consistent(self._strain_rate(u), law)
+
+    def accept(self, du, alpha):
+        """``w`` moves by ``alpha`` toward its linearised update and is projected onto ``|w| <= tau_y``
+        (:func:`_moved`); after a step the line search cut below ``RESTART_BELOW`` it restarts from its
+        consistent value."""
+        if alpha < self.RESTART_BELOW:
+            # the line search found no descent along the primal-dual direction: start the dual
+            # variable again from its consistent value, i.e. take the next step with the primal Jacobian
+            self.w = None
+            return
+        self.w = _moved(self.w, self._state, self._strain_step(du), alpha)
+
+
+class PrimalDual(DualVariable):
     """Newton linearisation with the yield stress as a dual face variable.
 
     For a law ``eta = tau_y(P) r(|g|) + eta_rate(|g|, P)`` (a :class:`YieldStressLaw`), the yield part
@@ -34,25 +66,27 @@ class PrimalDual:
     """
 
     name = "primal-dual (yield stress as a dual face variable, Chan-Golub-Mulet)"
-    RESTART_BELOW = 1.0 / 64
 
     def __init__(self, disc):
         self.disc = disc
         self.w = None
+
+    @property
+    def _pressure(self):
+        return self.disc.face_pressure
+
+    def _strain_rate(self, u):
+        """``gp = s grad u`` on the faces (``s = r`` in cylindrical coordinates, else 1)."""
+        return self.disc.metric.stretch_face * self.disc.face_gradient(u)
+
+    def _strain_step(self, du):
+        return self.disc.metric.stretch_face * (self.disc.G @ du).reshape(self._state[0].shape)
 
     @staticmethod
     def applies(problem) -> bool:
         law = problem.rheology
         return (isinstance(law, YieldStressLaw) and law.regularization.kind != "none"
                 and not problem.equations)
-
-    def warm(self, u, law) -> None:
-        """Start the dual variable from its consistent value for ``law`` at ``u`` (the law ``u``
-        solves, e.g. at a larger eps), not for the law about to be solved: ``tau_y r(|gp|) gp`` of the
-        strain-rate vector ``gp = s grad u``, as :meth:`residual_and_jacobian` starts it."""
-        d = self.disc
-        gp = d.metric.stretch_face * d.face_gradient(u)
-        self.w = law.yield_stress(d.face_pressure) * law.regularization.factor(np.linalg.norm(gp, axis=0)) * gp
 
     def carry(self, coarse: "PrimalDual", source, target, law) -> bool:
         """Start from the dual variable of ``coarse`` (converged for ``law`` on ``source``'s coarser grid),
@@ -94,16 +128,6 @@ class PrimalDual:
             return R - d.robin * u, (J - sp.diags(d.robin)).tocsc()
         return R, J
 
-    def accept(self, du, alpha):
-        if alpha < self.RESTART_BELOW:
-            # the line search found no descent along the primal-dual direction: start the dual
-            # variable again from its consistent value, i.e. take the next step with the primal Jacobian
-            self.w = None
-            return
-        g = self._state[0]  # the strain-rate vector gp = s grad q
-        dg = self.disc.metric.stretch_face * (self.disc.G @ du).reshape(g.shape)
-        self.w = _moved(self.w, self._state, dg, alpha)
-
 
 def _moved(w, state, dg, alpha):
     """The dual variable ``w`` moved by ``alpha`` toward its linearised update for the strain-rate step
@@ -119,7 +143,7 @@ def _onto_yield_disc(w, tau_y):
     return w * np.minimum(1.0, tau_y / np.maximum(np.linalg.norm(w, axis=0), 1e-300))
 
 
-class TrianglePrimalDual:
+class TrianglePrimalDual(DualVariable):
     """The primal-dual linearisation of :class:`PrimalDual` on the P1 dual mesh
     (``solver.discretization: p1_dual``, :mod:`rheoflow.solvers.dual_system`): the yield part of each
     triangle's stress, ``w_T = tau_y r(|g_T|) g_T``, is the dual variable, linearised in the multiplied
@@ -135,31 +159,30 @@ class TrianglePrimalDual:
     iterations against the primal Jacobian's 51, the same answer to 5e-15."""
 
     name = "primal-dual (yield stress as a dual triangle variable, Chan-Golub-Mulet, symmetrised)"
-    RESTART_BELOW = PrimalDual.RESTART_BELOW
-    applies = staticmethod(PrimalDual.applies)
 
     def __init__(self, op):
         self.op = op  # the dual mesh (rheoflow.solvers.dual_mesh.DualMesh)
         self.w = None
 
-    def _strain(self, u, law):
-        g = self.op.gradient(u)
-        mag = np.linalg.norm(g, axis=0)
-        return g, mag, law.yield_stress(self.op.pressure), law.regularization.factor(mag)
+    @property
+    def _pressure(self):
+        return self.op.pressure
 
-    def warm(self, u, law) -> None:
-        """The dual variable's consistent value for ``law`` at ``u`` (:meth:`PrimalDual.warm`)."""
-        g, _, tau_y, r = self._strain(u, law)
-        self.w = tau_y * r * g
+    def _strain_rate(self, u):
+        return self.op.gradient(u)
+
+    def _strain_step(self, du):
+        return (self.op.G @ du).reshape(self._state[0].shape)
 
     def carry(self, coarse, source, target, law) -> bool:
         return False  # P1 is not grid-sequenced (rheoflow.solvers.routes.NewtonRoute)
 
     def residual_and_jacobian(self, u, law):
         op = self.op
-        g, mag, tau_y, r = self._strain(u, law)
         P = op.pressure
-        dr = law.regularization.factor_derivative(mag)
+        g = self._strain_rate(u)
+        mag = np.linalg.norm(g, axis=0)
+        tau_y, r, dr = law.yield_stress(P), law.regularization.factor(mag), law.regularization.factor_derivative(mag)
         eta_rate = law.rate_viscosity(mag, P)
         if self.w is None:
             self.w = tau_y * r * g
@@ -171,12 +194,3 @@ class TrianglePrimalDual:
         J = op.assemble(iso + along * e[0] ** 2 + dual * w[0] * e[0], iso + along * e[1] ** 2 + dual * w[1] * e[1],
                         along * e[0] * e[1] + 0.5 * dual * (w[0] * e[1] + w[1] * e[0]))
         return op.balance(u, iso * g), J
-
-    def accept(self, du, alpha):
-        """As :meth:`PrimalDual.accept`: ``w`` moves by ``alpha`` toward its linearised update and is
-        projected onto ``|w| <= tau_y``; restarted from its consistent value after a step cut below
-        ``RESTART_BELOW``."""
-        if alpha < self.RESTART_BELOW:
-            self.w = None
-            return
-        self.w = _moved(self.w, self._state, (self.op.G @ du).reshape(self._state[0].shape), alpha)
