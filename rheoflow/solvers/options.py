@@ -134,8 +134,8 @@ def chosen_discretization(params, problem) -> tuple[str, str]:
     elif not isinstance(problem.rheology, YieldStressLaw):
         why = f"{problem.rheology.name} has no yield stress: FV is second order there, P1 first"
     elif any(not np.allclose(np.diff(a.faces), np.diff(a.faces)[0], rtol=1e-9, atol=0) for a in problem.axes):
-        why = ("a graded grid, where P1 is the less accurate (docs/heap.md) and loses steady flows near "
-               "mu_2 (the heap at 32 deg, surface_grading 4)")
+        why = ("a graded grid, where P1 is the less accurate and loses steady flows near the friction "
+               "limit (docs/numerics.md, 'Routes and options')")
     elif p1_cannot := unsupported(problem):
         why = f"P1 {p1_cannot}"
     elif lacking:
