@@ -279,3 +279,23 @@ def test_fv_exact_heap_near_yield_agrees_across_tolerances():
         return r.diagnostics["Q_star"]
 
     assert q(1e-8) == pytest.approx(q(1e-12), rel=1e-5)
+
+
+def test_p1_exact_herschel_bulkley_heap_is_the_vanishing_regularisation_limit():
+    """A power-law rate part singular at rest (n = 0.5): the dual mesh's way-points must still move u.
+    At level_rtol alone every way-point started beneath it, and the updates stopped at a compatibility
+    defect of 4e-13 beside a u-equation at relative residual 4e-2: Q* 0.24 % off its eps -> 0 limit
+    (issue 20's robustness matrix, check 3)."""
+    pytest.importorskip("rheoflow_herschel_bulkley")
+    from pathlib import Path
+
+    sets = ["geometry.depth=0.07526", "solver.cells=[36, 40]", "solver.rtol=1e-10",
+            "solver.discretization=p1_dual"]
+    law = "rheology={model: herschel_bulkley, regularization: %s}"
+    config = Path(__file__).resolve().parents[1] / HEAP
+    exact = rheoflow.run(config, [law % "{kind: none}", "solver.continuation=null", *sets])
+    limit = rheoflow.run(config, [law % "{kind: bercovier_engelman, scale: 1e-9}",
+                                  "solver.continuation=[1.0e-2, 1.0e-4, 1.0e-6, 1.0e-8]", *sets])
+    assert exact.converged and limit.converged and exact.attrs["exact_method"] == "multipliers"
+    q, q_limit = exact.diagnostics["Q_star"], limit.diagnostics["Q_star"]
+    assert abs(q / q_limit - 1) < 1e-6, (q, q_limit)

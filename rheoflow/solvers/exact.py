@@ -77,6 +77,13 @@ tenfold 52, this 52 with the fewest at the first drops; starting at 1e-3 53. Bel
 round-off (``r |g|`` beside ``tau_y``) shows in u (1e-11: Q moves by 5e-6)."""
 DEFECT_FLOOR = 1e-9
 """A defect that stops halving beneath this (relative) is at its round-off floor: accepted, and said."""
+WAYPOINT_REDUCTION = 0.5
+"""A way-point level of the dual mesh's descent (every penalty before the last) ends at ``level_rtol`` or
+at this fraction of the residual it started from, whichever is lower (never beneath the round-off floor).
+At ``level_rtol`` alone the heap of the plugin power law with a yield stress (index n = 0.5, P1 72 x 80)
+started every way-point beneath 0.1 and took no step on them, so the last penalty's Newton took 140
+iterations from 4e-2 (144 in all; 36 with this); Bingham 98 -> 53; mu(I) at 20.95 ... 32.5 deg unchanged
+but at 21.0 deg (138 -> 115). With 0.1 here: Bingham 34, mu(I) at 21.0 deg 155."""
 MAX_UPDATES = 10  # multiplier updates at most (they converge in 1-5 where they converge at all)
 ANDERSON_DEPTH = 5
 
@@ -464,7 +471,8 @@ def multiplier_polish(prox, law, x, stress, rtol, max_iterations, linear, line_s
     until the defect is below ``rtol``; the penalty's strain-rate scale runs through ``scales`` (in
     sqrt(g/d)), one update per scale, and stays at the last (the method of multipliers with increasing
     penalty: the first levels are Huber regularisations of falling scale, each about its multiplier),
-    those before the last solved to ``level_rtol`` only. Returns ``(u, lam, d, record)`` (the record of
+    those before the last solved to ``level_rtol`` only (or to :data:`WAYPOINT_REDUCTION` of the residual
+    they start from, where that is lower). Returns ``(u, lam, d, record)`` (the record of
     the updates only; :class:`_Updates` runs them)."""
     return _Updates(prox, law, rtol, max_iterations, linear, line_search, progress, rec, scales,
                     level_rtol).run(x, stress)
@@ -490,6 +498,10 @@ class _Updates:
         from .newton import Newton
 
         prox = self.prox
+        if tol > self.rtol:  # a way-point: solved loosely, but never accepted where it starts unless
+            # that start is round-off (a cell turning as one rigid body: 4e-15 of the driving forces)
+            start = WAYPOINT_REDUCTION * float(np.linalg.norm(prox.residual(x, level)))
+            tol = max(min(tol, max(start, prox.residual_floor(x, level)) / self.ref), self.rtol)
         iteration = Newton(prox, self.linear, self.line_search)  # on the dual mesh: the energy search
         x, sub = continuation(prox, [level], x, iteration, tol, tol,
                               self.max_iterations - self.rec.iterations - self.out.iterations, self.progress)
@@ -507,14 +519,20 @@ class _Updates:
         x, lam, strain = self._solve(x, level, self.loose)
         out.multiplier_updates, out.settled = 0, False
         self.current = level.lam
-        while out.converged and (out.defect > self.rtol or not out.multiplier_updates):  # one update at
-            # least: the d-compatible restart makes rigid zones exactly rigid
+        tight = self.loose <= self.rtol  # the u-equation solved to rtol, not as a way-point
+        # a small defect answers only beside a u-equation solved to rtol: at a way-point's loose
+        # tolerance the multiplier may barely move while u is far from balance (a plugin power law
+        # heap, P1: defect 4e-13 at relative residual 4e-2, Q* 0.24 % off)
+        while out.converged and (not tight or out.defect > self.rtol or not out.multiplier_updates):
+            # one update at least: the d-compatible restart makes rigid zones exactly rigid
             final = out.multiplier_updates >= len(self.scales) - 1  # at the last penalty
             if self._stops(x, strain, final):
                 break
             level = self._next(level, lam, final)
             x = self._restart(x, level, strain, final)
-            x, lam, strain = self._solve(x, level, self.rtol if final else self.loose)  # a way-point: loosely
+            tol = self.rtol if final else self.loose  # a way-point: loosely
+            x, lam, strain = self._solve(x, level, tol)
+            tight = tol <= self.rtol
             out.multiplier_updates += 1
         return x, lam, strain, out
 
