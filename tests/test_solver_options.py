@@ -2,6 +2,8 @@
 every option a route does not use is refused at validation naming both keys, the discretisation is a
 choice of its own recorded in every result, and the exact solve never answers with another
 discretisation's solution."""
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -127,6 +129,20 @@ def test_auto_takes_p1_for_a_yield_stress_law_on_a_uniform_grid_and_fv_elsewhere
     assert "on p1_dual (auto)" in r.summary()
     given = rheoflow.run(config({"cells": [16, 20], "discretization": "fv"}, geometry=HEAP))
     assert given.attrs["discretization_choice"] == "given (solver.discretization)"
+
+
+def test_a_re_solve_records_the_choice_of_the_solve_it_re_solves():
+    cfg = load_config(config({"cells": [16, 20]}, geometry=HEAP))
+    scene = cfg.geometry.cls(cfg.geometry.params, cfg.material)
+    law = cfg.build_rheology()
+    problem = scene.problem(law, cfg.cells())
+    solver = cfg.solver.cls(cfg.solver.params)
+    first = solver.solve(problem)
+    finer = dataclasses.replace(problem, rheology=law.with_eps(law.regularization.eps / 10))
+    again = solver.resolve(finer, initial=first.fields["u"], previous=law)
+    assert again.converged and again.attrs["discretization"] == first.attrs["discretization"] == "p1_dual"
+    assert again.attrs["discretization_choice"] == first.attrs["discretization_choice"]
+    assert again.attrs["discretization_choice"].startswith("auto: p1_dual")
 
 
 def test_p1_primal_dual_and_primal_newton_reach_one_answer_the_primal_dual_in_fewer_steps():

@@ -179,11 +179,13 @@ class FipySteady(Solver):
         predictor moves ``initial`` to first order in eps (:func:`tangent_predictor`: 10 -> 7 steps).
         Newton, with the primal-dual Jacobian where it applies, whatever the configured strategy:
         Picard would need hundreds of sweeps, the primal Jacobian 200 steps, for this one level."""
-        # the discretisation of the solve it re-solves (chosen under the configured strategy and options)
+        # the discretisation of the solve it re-solves (chosen under the configured strategy and
+        # options), recorded with that choice's reason
+        choice = chosen_discretization(self.params, problem)
         quiet = self.params.model_copy(update={"continuation": [], "progress": False, "strategy": "newton",
                                                "linearization": "auto", "sequencing": False,
-                                               "discretization": chosen_discretization(self.params, problem)[0]})
-        return self._solve(problem, initial, quiet, previous, fields, reuse=True)
+                                               "discretization": choice[0]})
+        return self._solve(problem, initial, quiet, previous, fields, reuse=True, choice=choice)
 
     def predict(self, problem: Problem, initial: np.ndarray, previous) -> Result:
         """The first-order prediction of the answer at ``problem``'s eps from the converged ``initial`` of
@@ -226,15 +228,16 @@ class FipySteady(Solver):
         system.problem = problem
         return system, linear
 
-    def _solve(self, problem, initial, p, previous=None, fields=None, reuse=False) -> Result:
+    def _solve(self, problem, initial, p, previous=None, fields=None, reuse=False, choice=None) -> Result:
         """One solve: the exact route (:meth:`_solve_exact`) for a yield-stress law without
         regularisation, else the continuation in eps by the ``strategy``'s route
         (:mod:`rheoflow.solvers.routes`), from ``initial`` (and its extra ``fields``) if given, moved
-        towards the answer where ``previous`` (the law ``initial`` solves) is given."""
+        towards the answer where ``previous`` (the law ``initial`` solves) is given; ``choice``, the
+        ``(discretization, reason)`` already chosen (a re-solve's), else chosen here."""
         from ..progress import ProgressBar
         from .results import build_result
 
-        name, why = chosen_discretization(p, problem)
+        name, why = choice or chosen_discretization(p, problem)
         p = p.model_copy(update={"discretization": name})
         if problem.kind == "plane":
             return self._solve_plane(problem, p, why)
