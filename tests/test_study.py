@@ -87,6 +87,21 @@ def test_bad_sweeps_exit_2_before_anything_runs(tmp_path, capsys, sweep, expecte
     assert not out.exists()
 
 
+def test_a_grid_sequence_across_the_automatic_switch_of_discretisation_is_refused_naming_both():
+    heap = {"base": {"geometry": {"kind": "heap", "depth": 0.07526}},
+            "sweep": {"product": {"solver.cells": [[72, 80], [400, 201]]}}}  # 40,200 cells: above 40,000
+    with pytest.raises(ConfigError) as exc:
+        load_study(heap)
+    (line,) = str(exc.value).splitlines()
+    assert line.startswith("sweep: solver.discretization answers the mu_i heap cases solver.cells=[72, 80] on "
+                           "p1_dual") and "solver.cells=[400, 201] on fv (auto: fv (40200 cells" in line
+    heap["base"]["solver"] = {"discretization": "fv"}  # pinned: one discretisation
+    assert len(load_study(heap).cases) == 2
+    laws = {"base": {"geometry": heap["base"]["geometry"], "solver": {"cells": [16, 20]}},
+            "sweep": {"product": {"rheology.model": ["mu_i", "newtonian"]}}}  # two laws: each on its own
+    assert len(load_study(laws).cases) == 2
+
+
 def test_unknown_study_key_is_named():
     with pytest.raises(ConfigError, match="study.sweeps: unknown key"):
         load_study({"sweeps": {}})
@@ -141,6 +156,7 @@ def test_rows_hold_each_case_own_answer(finished):
         if row["status"] != "ok":
             continue
         assert row["theta_deg"] == row["geometry.theta_deg"]
+        assert row["discretization"] == "fv"  # the answer's, as its result records it (the incline's)
         # each row agrees with the exact solution of its own slope and law (Bagnold; Newtonian film)
         assert row["surface_velocity"] == pytest.approx(row["surface_velocity_exact"], rel=2e-3)
         result = rheoflow.load(out / row["file"])

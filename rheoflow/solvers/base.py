@@ -99,6 +99,13 @@ class Solver(ABC):
         (:mod:`rheoflow.drivers.regularization_error`). Default: :meth:`solve`."""
         return self.solve(problem, initial=initial)
 
+    def discretization(self, problem: Problem) -> tuple[str, str] | None:
+        """``(name, reason)``: the discretisation :meth:`solve` would answer ``problem`` on and why (an
+        automatic choice resolved), as its result will record them; None for a backend with one
+        discretisation. A study refuses a sweep whose cases of one law it would answer on two
+        (:mod:`rheoflow.study.sweep`). Default: None."""
+        return None
+
     def predict(self, problem: Problem, initial: np.ndarray, previous) -> Result | None:
         """A cheap first-order prediction of the answer of ``problem`` from ``initial``, the converged
         answer of the same problem for the law ``previous`` (the same law at another regularisation

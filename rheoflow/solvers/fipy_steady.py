@@ -170,6 +170,10 @@ class FipySteady(Solver):
     def solve(self, problem: Problem, initial: np.ndarray | None = None) -> Result:
         return self._solve(problem, initial, self.params)
 
+    def discretization(self, problem: Problem) -> tuple[str, str]:
+        """``solver.discretization`` for ``problem``, ``auto`` resolved (:func:`chosen_discretization`)."""
+        return chosen_discretization(self.params, problem)
+
     def resolve(self, problem: Problem, initial: np.ndarray, previous=None, fields=None) -> Result:
         """One level at the problem's own scale from a nearby converged ``initial``: no continuation,
         no progress line (the regularisation-error estimate's re-solve). ``previous``, the law

@@ -181,7 +181,8 @@ def result_row(result) -> dict:
     scalars = {k: v for k, v in result.diagnostics.items() if isinstance(v, (int, float, str, bool))}
     return {"status": "ok" if result.converged else "not_converged", "diagnostics": scalars,
             "converged": bool(result.converged), "iterations": int(result.iterations),
-            "linear_solves": result.attrs.get("linear_solves", ""), "residual": result.residual,
+            "linear_solves": result.attrs.get("linear_solves", ""),
+            "discretization": result.attrs.get("discretization", ""), "residual": result.residual,
             "wall_time_s": float(result.wall_time_s), "error": "" if result.converged else result.attrs.get("message", "")}
 
 

@@ -3,7 +3,8 @@
 Columns: ``case`` (the file name without ``.h5``), ``hash`` (of the resolved config), ``status``
 (``ok``, ``not_converged``, ``no_steady_flow``, ``failed``, ``not_run``), ``reused`` (the result file
 existed and was read instead of solved), the swept keys (dotted), every scalar diagnostic any case
-produced (union, alphabetical), ``converged``, ``iterations``, ``linear_solves``, ``residual``,
+produced (union, alphabetical), ``converged``, ``iterations``, ``linear_solves``, ``discretization``
+(the one that answered, as the result records it; empty for an analytic answer), ``residual``,
 ``wall_time_s``, ``file`` (empty when no result was written) and ``error``. Written atomically (a
 temporary file renamed into place) after every finished case, so an interrupted study leaves a table
 of what it finished.
@@ -17,7 +18,7 @@ from pathlib import Path
 from ..atomic import atomic_write
 
 FIXED_HEAD = ["case", "hash", "status", "reused"]
-FIXED_TAIL = ["converged", "iterations", "linear_solves", "residual", "wall_time_s", "file", "error"]
+FIXED_TAIL = ["converged", "iterations", "linear_solves", "discretization", "residual", "wall_time_s", "file", "error"]
 SUMMARY_COLUMNS = ("status", "converged", "iterations", "residual", "wall_time_s")
 """The columns a study read back shows of every case (its reprs) and stacks beside the results
 (:mod:`rheoflow.study.results`)."""

@@ -150,7 +150,38 @@ def expand(study: StudySchema, folder: Path = Path("."), max_cases: int = MAX_CA
     if unused:
         raise ConfigError(f"models: block for {', '.join(unused)} matches no case (rheology.model values: "
                           f"{', '.join(sorted({c.config.rheology.name for c in cases}))})")
+    one_discretization_per_law(cases)
     return cases
+
+
+def one_discretization_per_law(cases: list[Case]) -> None:
+    """Refuse a sweep whose cases of one law and scene the solver would answer on two discretisations (an
+    automatic choice that changes along the sweep: a grid sequence across the cells where
+    ``solver.discretization: auto`` switches, a uniform and a graded grid): their differences would be
+    the discretisations', not the swept parameter's. Cases of different laws or scenes may differ (each
+    on its most accurate one)."""
+    from ..errors import NoSteadyFlowError
+
+    first: dict[str, tuple] = {}
+    for case in cases:
+        cfg = case.config
+        solver = cfg.solver.cls(cfg.solver.params)
+        try:
+            law = cfg.build_rheology()
+            problem = cfg.geometry.cls(cfg.geometry.params, cfg.material).problem(law, cfg.cells())
+        except NoSteadyFlowError:  # its row will say so; it is answered on no discretisation
+            continue
+        chosen = solver.discretization(problem)
+        if chosen is None:
+            continue
+        seen = first.setdefault((cfg.rheology.name, cfg.geometry.name), (case, chosen))
+        if seen[1][0] != chosen[0]:
+            raise ConfigError(
+                f"sweep: solver.discretization answers the {cfg.rheology.name} {cfg.geometry.name} cases "
+                f"{_show(seen[0].values)} on "
+                f"{seen[1][0]} ({seen[1][1]}) and {_show(case.values)} on {chosen[0]} ({chosen[1]}); a sweep "
+                f"compares one discretisation per law and scene: set solver.discretization (fv or p1_dual) in "
+                f"the base or the law's models block")
 
 
 def _case_error(exc: ConfigError, values: dict, known: list[str]) -> str:
