@@ -51,8 +51,10 @@ def scenes(quick: bool = False) -> list[Scene]:
                  "geometry": {"kind": "inclined_plane", "theta_deg": 25.0, "depth": 0.01}}
     heap_cells = [[18, 20], [36, 40], [72, 80]] if quick else [[18, 20], [36, 40], [72, 80], [144, 160]]
     # depth fixed at W: every grid discretises the same domain (an automatic depth moves with the grid)
+    # and on FV: Picard has no P1 problem, and the graded reference grids are FV's (a study refuses a
+    # sweep that solver.discretization: auto would answer on two discretisations)
     heap = {"rheology": {"model": "mu_i"}, "geometry": {"kind": "heap", "theta_deg": 22.6, "depth": 0.07526},
-            "solver": OFF}
+            "solver": {**OFF, "discretization": "fv"}}
     return [
         Scene("bagnold", "mu(I) incline, 25 deg (Bagnold profile)",
               {"base": bagnold, "sweep": {"zip": [{"solver.strategy": ["newton"] * len(kinds) + ["picard"],

@@ -76,6 +76,8 @@ class Record:
     floor: float = 0.0  # relative residual round-off can produce, at the end
     floor_limited: bool = False
     inserted: list = field(default_factory=list)  # levels the step control put in between (refine)
+    stalled: bool = False  # ended unconverged by a stall or failed line searches (Verdict.refinable),
+    # which a milder problem may mend
 
 
 class Verdict:
@@ -170,7 +172,7 @@ class Verdict:
 
 
 def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
-                 progress=None, between=None) -> tuple[np.ndarray, Record]:
+                 progress=None, between=None, stall_window=None) -> tuple[np.ndarray, Record]:
     """Solve on each rheology of ``levels`` in turn (the last is the target) with ``iteration``.
     ``progress(level, levels, residual, tolerance, record, law)`` is called after every iteration.
 
@@ -180,7 +182,9 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
     search fails (:attr:`Verdict.refinable`) is given up, the iteration goes back to the last converged answer
     (or the start) and a level halfway (before the first: above it) is put in before it, at most
     :data:`REFINEMENTS` times in all; ``record.inserted`` lists them (docs/numerics.md, "Continuation
-    step control")."""
+    step control"). Without ``between``, ``stall_window`` ends a level after that many iterations
+    without its best residual halving, unconverged with ``record.stalled`` set (as a level whose line
+    search failed), for the caller to mend (the exact route's milder penalty)."""
     rec = Record()
     levels = list(levels)
     ref = system.reference_norm(levels[0])
@@ -191,7 +195,8 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
         tol = rtol if k == len(levels) - 1 else max(rtol, level_rtol)
         report = (lambda r, rec, k=k, tol=tol, n=len(levels), law=law: progress(k, n, r, tol, rec, law)) \
             if progress else None
-        window = iteration.stall_window if between is not None and len(rec.inserted) < REFINEMENTS else None
+        window = (iteration.stall_window if len(rec.inserted) < REFINEMENTS else None) if between is not None \
+            else stall_window
         try:
             if k > 0 and predict is not None:
                 x, solves = predict(x, levels[k - 1], law)
@@ -202,7 +207,7 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
         except NotConvergedError as exc:  # a linear solver that gave up
             rec.message = str(exc)
             return x, rec
-        if not converged and window and refinable:
+        if not converged and window and refinable and between is not None:
             # halfway from the last converged level; before the first, a level a hundredfold above it
             levels.insert(k, between(levels[k - 1] if k else None, law))
             rec.inserted.append(levels[k])
@@ -211,6 +216,7 @@ def continuation(system, levels, x, iteration, rtol, level_rtol, max_iterations,
             iteration.restart(x, levels[k - 1] if k else levels[0])
             continue
         if not converged:
+            rec.stalled = refinable
             return x, rec
         done_x, k = x, k + 1
     if not np.all(np.isfinite(x)):

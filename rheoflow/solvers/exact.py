@@ -84,6 +84,14 @@ At ``level_rtol`` alone the heap of the plugin power law with a yield stress (in
 started every way-point beneath 0.1 and took no step on them, so the last penalty's Newton took 140
 iterations from 4e-2 (144 in all; 36 with this); Bingham 98 -> 53; mu(I) at 20.95 ... 32.5 deg unchanged
 but at 21.0 deg (138 -> 115). With 0.1 here: Bingham 34, mu(I) at 21.0 deg 155."""
+BACKOFF, BACKOFFS = 10.0, 3
+"""A stalled u-solve at the last penalty of the dual mesh's descent is retried with the same multiplier at a
+penalty ``BACKOFF`` times milder (strain-rate scale ``BACKOFF`` times larger), at most ``BACKOFFS`` times
+(:meth:`_Updates._solve_last`). The Bingham heap at 30 deg (72 x 80) stalled at 1e-9 sqrt(g/d) at a
+relative residual of 4e-3 for 1000 iterations at every rtol; its descent ending at 1e-8 converges in 62
+in all, and Q* is the eps -> 0 limit's to 1e-11."""
+BACKOFF_WINDOW = 15
+"""Newton iterations at the last penalty without the best residual halving that count as a stall there."""
 MAX_UPDATES = 10  # multiplier updates at most (they converge in 1-5 where they converge at all)
 ANDERSON_DEPTH = 5
 
@@ -491,9 +499,11 @@ class _Updates:
         self.loose = rtol if len(scales) == 1 or level_rtol is None else max(rtol, level_rtol)  # way-points'
         self.history = []  # Anderson mixing of the multiplier updates (Walker & Ni 2011), at the last penalty
         self.previous, self.settled, self.change = math.inf, None, math.inf
+        self.backoffs = 0  # milder penalties taken at the last (_solve_last)
 
-    def _solve(self, x, level, tol):
-        """The u-equation of ``level`` from ``x`` to ``tol``, its cost added to the record."""
+    def _solve(self, x, level, tol, window=None):
+        """The u-equation of ``level`` from ``x`` to ``tol``, its cost added to the record; with ``window``,
+        ended (``stalled``) after that many Newton iterations without the best residual halving."""
         from .continuation import continuation
         from .newton import Newton
 
@@ -504,8 +514,10 @@ class _Updates:
             tol = max(min(tol, max(start, prox.residual_floor(x, level)) / self.ref), self.rtol)
         iteration = Newton(prox, self.linear, self.line_search)  # on the dual mesh: the energy search
         x, sub = continuation(prox, [level], x, iteration, tol, tol,
-                              self.max_iterations - self.rec.iterations - self.out.iterations, self.progress)
+                              self.max_iterations - self.rec.iterations - self.out.iterations, self.progress,
+                              stall_window=window)
         _add(self.out, sub)
+        self.out.stalled = sub.stalled
         lam, strain, defect = prox.defect(x, level)
         self.out.defect = defect / self.ref
         return x, lam, strain
@@ -530,11 +542,29 @@ class _Updates:
                 break
             level = self._next(level, lam, final)
             x = self._restart(x, level, strain, final)
-            tol = self.rtol if final else self.loose  # a way-point: loosely
-            x, lam, strain = self._solve(x, level, tol)
-            tight = tol <= self.rtol
+            if final and len(self.scales) > 1:
+                level, x, lam, strain = self._solve_last(x, level)
+            else:
+                x, lam, strain = self._solve(x, level, self.rtol if final else self.loose)  # a way-point: loosely
+            tight = final or self.loose <= self.rtol
             out.multiplier_updates += 1
+        out.penalty_scale = level.scale / self.rate
         return x, lam, strain, out
+
+    def _solve_last(self, x, level):
+        """A u-solve at the last penalty of a descent, to rtol. Where it stalls (its residual no longer
+        halving over :data:`BACKOFF_WINDOW` iterations, or two failed line searches), the same multiplier
+        at a penalty :data:`BACKOFF` times milder, from the same start, up to :data:`BACKOFFS` times: the
+        method of multipliers converges at any penalty, and the largest ones make the u-equation too
+        stiff for the arithmetic. Returns ``(level, u, lam, d)`` (the level solved)."""
+        x_new, lam, strain = self._solve(x, level, self.rtol, BACKOFF_WINDOW)
+        while not self.out.converged and self.out.stalled and self.backoffs < BACKOFFS:
+            self.backoffs += 1
+            level = self.prox.level(level.scale * BACKOFF, level.lam)
+            self.history = []  # Anderson's differences belong to the stiffer penalty's fixed-point map
+            self.out.converged, self.out.message = True, ""
+            x_new, lam, strain = self._solve(x, level, self.rtol, BACKOFF_WINDOW)
+        return level, x_new, lam, strain
 
     def _stops(self, x, strain, final) -> bool:
         """True where the updates end here: settled (converged), the defect at its round-off floor
@@ -664,7 +694,6 @@ def _solve_exact(system, law, x0, rtol, level_rtol, max_iterations, linear, line
                                            max_iterations, linear, line_search, progress, Record(),
                                            scales=DUAL_SCALES, level_rtol=level_rtol)
         rec.multiplier_iterations, rec.path_eps, rec.path_error = rec.iterations, 0.0, 0.0
-        rec.penalty_scale = DUAL_SCALES[-1]  # the last penalty's, in sqrt(g/d)
         rec.method = "multipliers"
         if rec.converged:
             x, d = _rigid_zones(op, x, d, rtol, law)  # a static heap: u = 0
