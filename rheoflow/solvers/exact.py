@@ -40,7 +40,8 @@ down :data:`DUAL_SCALES` (1e-2 ... 1e-9 sqrt(g/d)), one update each (each level 
 about the last multiplier), then updates at the last until the defect is below ``rtol`` or the velocity
 has settled with the yielded set fixed (to ``rtol``, or where it stalls beneath :data:`SETTLE_FLOOR`, the
 last penalty's round-off; the defect left is then the non-unique stress of rigid zones); the u-steps by
-:class:`~rheoflow.solvers.newton.Newton` with the energy line search. Where that fails the run is unconverged:
+:class:`~rheoflow.solvers.newton.Newton` with the energy line search, a stalled one at the last penalty
+retried at a milder one (:data:`BACKOFF`). Where that fails the run is unconverged:
 no other discretisation's answer stands in for it. ``fv`` (the default) answers by the FV path following
 below, polished by multiplier updates where they converge: regularised Newton to the
 vanishing-regularisation limit, whose rigid faces are those whose strain rate scales with eps.
