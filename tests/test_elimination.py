@@ -10,7 +10,8 @@ from rheoflow.solvers.newton import PrimalDual
 
 
 def _heap(cells, **solver):
-    return {"geometry": {"kind": "heap", "depth": 0.02}, "solver": {"cells": cells, **solver}}
+    # on FV, the discretisation elimination is built on (auto would take P1 without it below 40,000 cells)
+    return {"geometry": {"kind": "heap", "depth": 0.02}, "solver": {"cells": cells, "discretization": "fv", **solver}}
 
 
 def _system(cells):

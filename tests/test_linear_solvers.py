@@ -126,6 +126,31 @@ def test_cholmod_gmres_reaches_the_forcing_term_and_the_exact_answer():
 
 
 @needs_cvxopt
+def test_cholmod_gmres_solves_a_symmetric_matrix_exactly_by_its_own_cholesky_factor():
+    """The P1 primal-dual Jacobian is symmetric: its Cholesky factor is exact, even for a loose forcing
+    term (no GMRES), and replaces SuperLU's factorisation where an exact solve is asked for."""
+    from rheoflow.solvers.linear import CholmodGmres
+
+    A, b = _grid_laplacian(30, 2)
+    J = (-(A + A.T) / 2).tocsc()  # symmetric, negative definite
+    assert (J != J.T).nnz == 0
+    exact = SuperLU().solve(J, b)
+    solver = CholmodGmres()
+    for forcing in (None, 0.1):
+        solver.forcing = forcing
+        x = solver.solve(J, b)
+        assert np.linalg.norm(J @ x - b) <= 1e-12 * np.linalg.norm(b)
+        assert np.allclose(x, exact, rtol=0, atol=1e-12 * np.max(np.abs(exact)))
+    assert solver.cholesky_solves == 2 and solver.iterations == 0 and solver.fallbacks == 0
+    assert "2 symmetric solves by Cholesky" in solver.describe()
+    off = J.indptr[0] + np.flatnonzero(J.indices[J.indptr[0]:J.indptr[1]] != 0)[0]  # column 0, below the diagonal
+    J.data[off] *= 1 + 1e-15  # no longer exactly symmetric: an exact solve is SuperLU's again
+    solver.forcing = None
+    solver.solve(J, b)
+    assert solver.cholesky_solves == 2
+
+
+@needs_cvxopt
 def test_cholmod_gmres_shifts_an_indefinite_symmetric_part_and_falls_back_to_superlu():
     from rheoflow.solvers.linear import CholmodGmres
 

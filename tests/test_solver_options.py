@@ -35,8 +35,8 @@ REFUSED = [  # (config, what the one line names)
     (config({"strategy": "picard", "sequencing": True}), ["solver.sequencing", "solver.strategy: picard"]),
     (config({"discretization": "p1_dual", "strategy": "picard", "cells": [16, 20]}, geometry=HEAP),
      ["solver.discretization: p1_dual", "picard"]),
-    (config({"discretization": "p1_dual", "sequencing": True, "cells": [16, 20]}, geometry=HEAP),
-     ["solver.sequencing: true", "solver.discretization: p1_dual"]),
+    (config({"discretization": "p1_dual", "elimination": True, "cells": [16, 20]}, geometry=HEAP),
+     ["solver.elimination: true", "solver.discretization: p1_dual"]),
     (config({"discretization": "p1_dual"}), ["solver.discretization: p1_dual", "inclined_plane is 1-D"]),
     (config({"linearization": "primal_dual"}, model="newtonian"), ["solver.linearization: primal_dual", "yield"]),
     (config({"linear_solver": "banded", "cells": [16, 20]}, geometry=HEAP), ["solver.linear_solver: banded",
@@ -111,7 +111,7 @@ def test_auto_takes_p1_for_a_yield_stress_law_on_a_uniform_grid_and_fv_elsewhere
         ({"cells": [16, 20]}, HEAP, "mu_i", "p1_dual", "yield-stress law"),
         ({"cells": [16, 20]}, HEAP, "newtonian", "fv", "no yield stress"),
         ({"cells": [16, 20]}, {**HEAP, "surface_grading": 2.0}, "mu_i", "fv", "graded grid"),
-        ({"cells": [16, 20], "sequencing": True}, HEAP, "mu_i", "fv", "solver.sequencing"),
+        ({"cells": [16, 20], "elimination": True}, HEAP, "mu_i", "fv", "solver.elimination"),
         ({"cells": [16, 20], "strategy": "picard"}, HEAP, "mu_i", "fv", "picard"),
         ({"cells": [400, 201]}, HEAP, "mu_i", "fv", "40200 cells, above 40000"),  # the half channel solved
         ({"cells": 40}, INCLINE, "mu_i", "fv", "1-D grid"),
@@ -218,6 +218,36 @@ def test_auto_sizes_its_banded_solver_on_every_grid_of_a_sequence():
     sequenced = rheoflow.run({**base, "solver": {**base["solver"], "sequencing": True, "sequencing_coarsest": 4}})
     assert direct.converged and sequenced.converged and sequenced.attrs["sequencing"] != "off"
     assert np.max(np.abs(sequenced.u - direct.u)) <= 1e-6 * np.max(np.abs(direct.u))
+
+
+def test_p1_is_grid_sequenced_to_its_direct_answer_carrying_its_triangles_dual_variable():
+    from rheoflow.solvers.dual_mesh import DualMesh
+
+    base = {"geometry": HEAP, "solver": {"cells": [48, 40], "discretization": "p1_dual", "rtol": 1e-10,
+                                         "regularization_error": False}}
+    direct = rheoflow.run({**base, "solver": {**base["solver"], "sequencing": False}})
+    sequenced = rheoflow.run({**base, "solver": {**base["solver"], "sequencing": True, "sequencing_coarsest": 6}})
+    assert direct.converged and sequenced.converged and sequenced.attrs["discretization"] == "p1_dual"
+    grids = sequenced.attrs["sequencing"].split(", ")
+    assert len(grids) == 3 and grids[-1].startswith("24x40:"), grids  # the half channel, 2 coarser grids
+    assert np.max(np.abs(sequenced.u - direct.u)) <= 1e-8 * np.max(np.abs(direct.u))
+    # the carried dual variable: a field smooth within each family of corner triangles comes back to
+    # within the interpolation error, a linear one exactly
+    cfg = load_config(config({"cells": [12, 10]}, geometry=HEAP))
+    scene = cfg.geometry.cls(cfg.geometry.params, cfg.material)
+    coarse, fine = (DualMesh(scene.problem(cfg.build_rheology(), cells)) for cells in ((6, 10), (12, 20)))
+    def linear(mesh):  # 2 y + 3 z at the rectangle centres, for each of the four families
+        y, z = mesh._rectangles
+        return np.tile(np.add.outer(2.0 * y, 3.0 * z).ravel(), 4)
+
+    def within(fine_points, coarse_points):
+        return (fine_points >= coarse_points[0]) & (fine_points <= coarse_points[-1])
+
+    moved = fine.resample_elements(linear(coarse)[None], coarse)[0]
+    inside = np.tile(np.logical_and.outer(*(within(f, c) for f, c in zip(fine._rectangles, coarse._rectangles)))
+                     .ravel(), 4)  # beyond the outer centres it is held constant
+    assert inside.sum() > len(inside) / 2
+    assert np.allclose(moved[inside], linear(fine)[inside], rtol=0, atol=1e-12)
 
 
 class _Law:  # a level of the toy continuation: its eps and the answer there, log10(eps)

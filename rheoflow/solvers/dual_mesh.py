@@ -175,6 +175,9 @@ class DualMesh:
         # for the cell shear rate beside a free surface: where each triangle's gradient components sit
         # (the corner's coordinates, the midpoint of the corner's edge along each axis)
         Y, Z = np.meshgrid(*coords, indexing="ij")
+        # each family of corner triangles (one per corner of the node grid's rectangles) on the tensor
+        # grid of the rectangles' centres: where resample_elements interpolates them
+        self._rectangles = [0.5 * (c[1:] + c[:-1]) for c in coords]
         corner = np.stack([Y.ravel()[flat[:, 0]], Z.ravel()[flat[:, 0]]])
         self._edge_mid = 0.5 * (corner + np.stack([Y.ravel()[flat[:, 1]], Z.ravel()[flat[:, 2]]]))
         self._corner = corner
@@ -242,6 +245,21 @@ class DualMesh:
         w = -self.weights
         data = self._maps[0] @ (w * m00) + self._maps[1] @ (w * m11) + self._maps[2] @ (w * m01)
         return sp.csc_matrix((data, self._indices, self._indptr), shape=(self.n_cells, self.n_cells))
+
+    def resample_elements(self, values, source: "DualMesh"):
+        """A per-triangle field ``values`` (``(k, n_elements)``) of ``source`` (the dual mesh of another grid
+        of the same domain) on this mesh's triangles: within each family of corner triangles,
+        piecewise-linear in the rectangle centres (constant beyond the outer ones), as the FV faces'
+        :func:`~rheoflow.solvers.sequencing.interpolate_faces` does per family of faces."""
+        from .sequencing import _resample
+
+        n_from = len(source._rectangles[0]) * len(source._rectangles[1])
+        blocks = np.split(np.asarray(values, float), 4, axis=1)
+        assert blocks[0].shape[1] == n_from  # four families of one tensor grid each (_triangles)
+        shape = (len(values), *(len(c) for c in source._rectangles))
+        # _resample takes the first axis's points fastest, i.e. the last array index: (z, y) here
+        return np.concatenate([_resample(b.reshape(shape), source._rectangles[::-1], self._rectangles[::-1])
+                               .reshape(len(values), -1) for b in blocks], axis=1)
 
     def floor(self, u, r) -> float:
         """|R|_2 that round-off alone can produce: each gradient carries ``eps_mach`` times its

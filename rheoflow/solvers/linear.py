@@ -453,7 +453,9 @@ class CholmodGmres(LinearSolver):
     cvxopt) of its symmetric part, to a relative residual ``forcing`` (set per Newton step by the
     Eisenstat-Walker rule, :meth:`rheoflow.solvers.newton.Newton.forcing`, not below ``RTOL``). Without
     one (``forcing`` None or 0: any caller but Newton's full steps) the solve is exact, by
-    :class:`SuperLU` (its ordering kept per pattern as always).
+    :class:`SuperLU` (its ordering kept per pattern as always). A matrix exactly equal to its transpose
+    (the P1 primal-dual Jacobian, symmetrised: :class:`~rheoflow.solvers.primal_dual.TrianglePrimalDual`)
+    is solved by its own Cholesky factor, exactly, with or without a forcing.
 
     The antiplane Newton matrix is a weighted Laplacian (its symmetric part definite, of the sign of
     its diagonal) plus a small nonsymmetric part: the 9-point tangential coupling of the ``g g^T/|g|``
@@ -472,7 +474,8 @@ class CholmodGmres(LinearSolver):
     MAX_RESTARTS = 3
     SHIFT = 0.5
     name = (f"scipy.sparse.linalg.gmres (Eisenstat-Walker forcing, at least rtol={RTOL:g}) + CHOLMOD "
-            f"Cholesky of the symmetric part (cvxopt); exact solves by SuperLU")
+            f"Cholesky of the symmetric part (cvxopt); a symmetric matrix by its Cholesky factor alone, other "
+            f"exact solves by SuperLU")
 
     def takes_forcing(self, J) -> bool:
         """True: :class:`~rheoflow.solvers.newton.Newton` sets :attr:`forcing` before each solve."""
@@ -485,6 +488,7 @@ class CholmodGmres(LinearSolver):
         self.iterations = 0  # GMRES iterations, all solves
         self.shifted = 0  # factorisations of the shifted symmetric part
         self.fallbacks = 0
+        self.cholesky_solves = 0  # of a symmetric matrix, by its own factor (exact)
         self._exact = None
 
     def solve(self, J, rhs):
@@ -496,17 +500,20 @@ class CholmodGmres(LinearSolver):
         if self._key is None or not same_pattern(J, *self._key):
             # a new pattern (the next grid): the last one's Cholesky factor is freed first
             self._key = self._pattern = None
-        if not self.forcing:  # an exact solve asked for
-            return self._exact_solve(J, rhs)
         cholmod, matrix, spmatrix = _cvxopt()
         if self._key is None:
             self._key, self._pattern = (J.indices, J.indptr), _SymmetricPart.of(J, cholmod, matrix, spmatrix)
         part = self._pattern
+        # a matrix equal to its transpose (the P1 primal-dual Jacobian, symmetrised) is its own
+        # symmetric part: its Cholesky factor solves it exactly, where SuperLU took 4-5x as long
+        symmetric = bool(part) and part.symmetric(J.data)
+        if not self.forcing and not symmetric:  # an exact solve asked for
+            return self._exact_solve(J, rhs)
         if not part:
             return self._fallback(J, rhs)
         # indefinite: shift the diagonal by the antisymmetric part's row sums (always tried unshifted
         # first: starting shifted once a pattern needed it took 45-90 GMRES iterations to 1e-5)
-        for shift in (0.0, self.SHIFT):
+        for shift in (0.0,) if symmetric else (0.0, self.SHIFT):
             try:
                 cholmod.numeric(part.matrix(J.data, shift), part.symbolic)
                 break
@@ -523,6 +530,9 @@ class CholmodGmres(LinearSolver):
             cholmod.solve(factor, out)
             return scale * np.asarray(out).ravel()
 
+        if symmetric:
+            self.cholesky_solves += 1
+            return precondition(rhs)
         count = [0]
         rtol = max(self.RTOL, min(self.forcing, 0.5))
         # right preconditioning: GMRES minimises the true residual of J M^-1 y = rhs, x = M^-1 y
@@ -546,7 +556,9 @@ class CholmodGmres(LinearSolver):
         return self._exact.solve(J, rhs)
 
     def describe(self) -> str:
-        return self.name + (f" ({self.fallbacks} solves by SuperLU)" if self.fallbacks else "")
+        said = [f"{self.cholesky_solves} symmetric solves by Cholesky"] if self.cholesky_solves else []
+        said += [f"{self.fallbacks} solves by SuperLU"] if self.fallbacks else []
+        return self.name + (f" ({', '.join(said)})" if said else "")
 
 
 class _SymmetricPart:
@@ -582,6 +594,10 @@ class _SymmetricPart:
         self.dense = matrix
         self.symbolic = cholmod.symbolic(self.matrix(J.data, 0.0))
         return self
+
+    def symmetric(self, data) -> bool:
+        """Whether the matrix of ``data`` on this pattern equals its transpose exactly."""
+        return bool(np.array_equal(data, data[self.transpose]))
 
     def matrix(self, data, shift):
         """The lower triangle of ``sign (J + J^T)/2 + shift diag(sum_j |J_ij - J_ji|/2)`` (cvxopt)."""

@@ -100,14 +100,15 @@ def _default(value) -> str:
     return "null" if value is None else str(value).lower() if isinstance(value, bool) else str(value)
 
 
-P1_LACKS = {"sequencing": True, "elimination": True}
-"""Options of the FV Newton that the P1 problem has not (yet): grid sequencing (which needs a carried
-dual variable on the triangles: the primal Newton lost the heap 288 x 320 sequenced on its 36 x 80 grid)
-and nonlinear elimination are built on the FV faces."""
+P1_LACKS = {"elimination": True}
+"""Options of the FV Newton that the P1 problem has not (yet): nonlinear elimination is built on the FV
+faces."""
 
 P1_UP_TO = 40000
 """Cells up to which ``solver.discretization: auto`` takes ``p1_dual`` where it applies; above, ``fv``,
-whose grid sequence and elimination P1 lacks (docs/discretization.md, "The default")."""
+whose grid sequence with nonlinear elimination costs less: heap 288 x 320 (46,080 cells solved) P1
+sequenced 4.8 s against FV's 3.3 s, 576 x 640 24.5 s against 12.7 s (docs/discretization.md, "The
+default")."""
 
 
 def chosen_discretization(params, problem) -> tuple[str, str]:
@@ -141,7 +142,7 @@ def chosen_discretization(params, problem) -> tuple[str, str]:
     elif lacking:
         why = f"solver.{lacking[0]}: true is FV-only"
     elif cells > P1_UP_TO:
-        why = f"{cells} cells, above {P1_UP_TO}, where FV's grid sequence costs less"
+        why = f"{cells} cells, above {P1_UP_TO}, where FV's grid sequence and elimination cost less"
     else:
         return "p1_dual", (f"auto: p1_dual (a yield-stress law on a 2-D single-field grid of {cells} cells, "
                            f"at most {P1_UP_TO})")

@@ -174,8 +174,15 @@ class TrianglePrimalDual(DualVariable):
     def _strain_step(self, du):
         return (self.op.G @ du).reshape(self._state[0].shape)
 
-    def carry(self, coarse, source, target, law) -> bool:
-        return False  # P1 is not grid-sequenced (rheoflow.solvers.routes.NewtonRoute)
+    def carry(self, coarse: "TrianglePrimalDual", source, target, law) -> bool:
+        """Start from the dual variable of ``coarse`` (converged for ``law`` on the coarser grid of
+        ``source``), resampled onto this mesh's triangles (:meth:`~rheoflow.solvers.dual_mesh.DualMesh.
+        resample_elements`) and projected onto ``|w| <= tau_y``, as :meth:`PrimalDual.carry` on the
+        faces. Returns whether a dual variable was carried."""
+        if coarse.w is None:
+            return False
+        self.w = _onto_yield_disc(self.op.resample_elements(coarse.w, coarse.op), law.yield_stress(self.op.pressure))
+        return True
 
     def residual_and_jacobian(self, u, law):
         op = self.op
