@@ -57,7 +57,7 @@ print("@@scaling@@" + json.dumps({
     "time": elapsed, "cpu": cpu, "converged": bool(r.converged), "iterations": int(r.attrs.get("iterations", r.iterations)),
     "linear_solves": int(r.attrs.get("total_linear_solves", r.attrs.get("linear_solves", 0))),
     "Q_star": float(r.diagnostics["Q_star"]), "linear_solver": str(r.attrs.get("linear_solver", "")),
-    "sequencing": str(r.attrs.get("sequencing", "")),
+    "sequencing": str(r.attrs.get("sequencing", "")), "discretization": str(r.attrs.get("discretization", "")),
     "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}))
 """
 
@@ -90,16 +90,17 @@ def exponent(rows):
 
 def table(results) -> list[str]:
     lines = ["| configuration | grid (full width) | cells | time [s] | CPU [s] | iterations | linear solves "
-             "| peak memory [MiB] | Q* | linear solver, sequencing |", "|---|---|---:|---:|---:|---:|---:|---:|---:|---|"]
+             "| peak memory [MiB] | Q* | discretization | linear solver, sequencing |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---|---|"]
     for name, rows in results.items():
         for r in rows:
             grid = f"{r['grid'][0]} x {r['grid'][1]}"
             if "failed" in r:
-                lines.append(f"| {name} | {grid} | {r['cells']} | failed: {r['failed']} | | | | | | |")
+                lines.append(f"| {name} | {grid} | {r['cells']} | failed: {r['failed']} | | | | | | | |")
                 continue
             cpu = f"{r['cpu']:.2f}" if "cpu" in r else ""
             lines.append(f"| {name} | {grid} | {r['cells']} | {r['time']:.2f} | {cpu} | {r['iterations']} | "
-                         f"{r['linear_solves']} | {r['peak_mb']:.0f} | {r['Q_star']:.6f} | "
+                         f"{r['linear_solves']} | {r['peak_mb']:.0f} | {r['Q_star']:.6f} | {r.get('discretization', '')} | "
                          f"{_solver(r['linear_solver'])}; {_grids(r['sequencing'])} |")
     return lines
 
@@ -226,19 +227,20 @@ def write(results, lines):
     with open(docs / "performance" / "scaling_heap.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["configuration", "n_y", "n_z", "cells", "time_s", "cpu_s", "iterations", "linear_solves", "peak_mib",
-                    "Q_star", "linear_solver", "sequencing"])
+                    "Q_star", "linear_solver", "sequencing", "discretization"])
         for name, rows in results.items():
             for r in rows:
                 if "time" in r:
                     w.writerow([name, *r["grid"], r["cells"], f"{r['time']:.3f}", f"{r.get('cpu', float('nan')):.3f}", r["iterations"],
                                 r["linear_solves"], f"{r['peak_mb']:.0f}", repr(r["Q_star"]), r["linear_solver"],
-                                r["sequencing"]])
+                                r["sequencing"], r.get("discretization", "")])
     figure(results, docs / "performance" / "scaling_heap.png")
     head = ["# Scaling: the heap from 36 x 40 to 1000 x 1000 cells", "",
             "Written by `python benchmarks/scaling.py --write` (do not edit by hand); measured in one run on "
             f"{platform.machine()}, {os.cpu_count()} cores, shared with other jobs (absolute times drift; "
             "compare rows of one table). Scene: configs/heap/jop2006_fig3.yaml, fixed depth W; grids over the "
-            "full width (the half channel is solved). `default` is rheoflow's defaults (`solver.linear_solver: "
+            "full width (the half channel is solved). `default` is rheoflow's defaults (`solver.discretization: "
+            "auto`: P1 up to 40,000 cells solved, FV above; `solver.linear_solver: "
             "auto`, `solver.sequencing: auto`; with cvxopt installed, `auto` takes `cholmod_gmres` from 40,000 "
             "unknowns; grid sequencing carries the dual variable between grids; from 40,000 cells nonlinear "
             "elimination of the residual's support; from 100,000 cells the regularisation-error estimate is the "
