@@ -91,8 +91,12 @@ penalty ``BACKOFF`` times milder (strain-rate scale ``BACKOFF`` times larger), a
 (:meth:`_Updates._solve_last`). The Bingham heap at 30 deg (72 x 80) stalled at 1e-9 sqrt(g/d) at a
 relative residual of 4e-3 for 1000 iterations at every rtol; its descent ending at 1e-8 converges in 62
 in all, and Q* is the eps -> 0 limit's to 1e-11."""
-BACKOFF_WINDOW = 15
-"""Newton iterations at the last penalty without the best residual halving that count as a stall there."""
+BACKOFF_WINDOW = 25
+"""Newton iterations at the last penalty without the best residual halving that count as a stall there.
+With 15 the mu(I) heap at 21.0 deg, 144 x 160, rtol 1e-12 backed off twice, to 1e-7, whose updates ran
+out (its 1e-9 solve converges after a long plateau: 179 iterations in all); with 40 it backed off once
+and ran out of the 200 Newton iterations; 25 backs off once (193 in all, Q* 7e-7 from the 1e-9 answer).
+The Bingham heap at 30 deg: 90, 100, 115 iterations with 15, 25, 40."""
 MAX_UPDATES = 10  # multiplier updates at most (they converge in 1-5 where they converge at all)
 ANDERSON_DEPTH = 5
 
