@@ -88,9 +88,10 @@ but at 21.0 deg (138 -> 115). With 0.1 here: Bingham 34, mu(I) at 21.0 deg 155."
 BACKOFF, BACKOFFS = 10.0, 3
 """A stalled u-solve at the last penalty of the dual mesh's descent is retried with the same multiplier at a
 penalty ``BACKOFF`` times milder (strain-rate scale ``BACKOFF`` times larger), at most ``BACKOFFS`` times
-(:meth:`_Updates._solve_last`). The Bingham heap at 30 deg (72 x 80) stalled at 1e-9 sqrt(g/d) at a
-relative residual of 4e-3 for 1000 iterations at every rtol; its descent ending at 1e-8 converges in 62
-in all, and Q* is the eps -> 0 limit's to 1e-11."""
+(:meth:`_Updates._solve_last`; the result's ``penalty_scale`` is the one that answered). The Bingham heap at
+30 deg (72 x 80) stalled at 1e-9 sqrt(g/d) at a relative residual of 4e-3 for 1000 iterations at every
+rtol; backed off once, to 1e-8, it converges in 98-102 iterations in all, Q* the eps -> 0 limit's to
+1e-11."""
 BACKOFF_WINDOW = 25
 """Newton iterations at the last penalty without the best residual halving that count as a stall there.
 With 15 the mu(I) heap at 21.0 deg, 144 x 160, rtol 1e-12 backed off twice, to 1e-7, whose updates ran
