@@ -128,7 +128,9 @@ def test_a_foreign_hdf5_file_names_the_first_missing_piece(tmp_path, cli):
     path = tmp_path / "foreign.h5"
     with h5py.File(path, "w") as f:
         f["temperature"] = np.arange(3.0)
-    with pytest.raises(ResultFileError, match="is not a complete rheoflow result: root attribute 'converged' missing"):
+    # it carries no checksum either: said as a warning before the missing piece is refused
+    with pytest.warns(UserWarning, match="carries no checksum"), \
+            pytest.raises(ResultFileError, match="is not a complete rheoflow result: root attribute 'converged' missing"):
         rheoflow.load(path)
     code, _, err = cli("export", path, "-o", tmp_path / "f.vtu")
     assert code == 2 and "root attribute 'converged' missing" in err
