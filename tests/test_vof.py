@@ -244,10 +244,6 @@ def test_the_interface_segments_lie_on_the_circle():
 def test_mixture_rules():
     c = np.array([0.0, 0.5, 1.0])
     assert np.allclose(vof.mixture_density(c, 1500.0, 1.0), [1.0, 750.5, 1500.0])
-    assert np.allclose(vof.mixture_viscosity(c, 10.0, 0.1), [0.1, 5.05, 10.0])
-    assert np.allclose(vof.mixture_viscosity(c, 10.0, 0.1, "harmonic"), [0.1, 1 / (0.05 + 5.0), 10.0])
-    with pytest.raises(ValueError, match="rule = 'geometric'"):
-        vof.mixture_viscosity(c, 1.0, 1.0, "geometric")
 
 
 def test_face_fractions_average_the_cells_beside_each_face():

@@ -55,7 +55,6 @@ from .vof_geometry import cell_segments, line_constant, strip_fraction
 
 KINDS = ("wall", "periodic", "open")
 NORMALS = ("myc", "youngs")
-RULES = ("arithmetic", "harmonic")
 MAX_COURANT = 0.5  # Weymouth & Yue's bound for 0 <= c <= 1 of the split scheme
 
 
@@ -385,17 +384,3 @@ def mixture_density(c, dense, light):
     """The density of a cell's mixture [kg/m^3]: the volume average ``c rho_dense + (1 - c) rho_light``
     (``c`` clipped to ``[0, 1]``)."""
     return _volume_average(c, dense, light)
-
-
-def mixture_viscosity(c, dense, light, rule: str = "arithmetic"):
-    """The viscosity of a cell's mixture [Pa s], ``dense`` and ``light`` each a number or an array like ``c``:
-    ``arithmetic``, ``c eta_dense + (1 - c) eta_light`` (both phases at one strain rate: layers along the
-    velocity gradient), or ``harmonic``, ``1 / (c / eta_dense + (1 - c) / eta_light)`` (both at one shear
-    stress: layers across it), the upper and lower bounds of a layered mixture (``c`` clipped to
-    ``[0, 1]``)."""
-    if rule not in RULES:
-        raise ValueError(f"rule = {rule!r}: not one of {RULES}")
-    if rule == "arithmetic":
-        return _volume_average(c, dense, light)
-    c = np.clip(np.asarray(c, float), 0.0, 1.0)
-    return 1.0 / (c / dense + (1.0 - c) / light)
