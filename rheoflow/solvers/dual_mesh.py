@@ -175,9 +175,11 @@ class DualMesh:
         # for the cell shear rate beside a free surface: where each triangle's gradient components sit
         # (the corner's coordinates, the midpoint of the corner's edge along each axis)
         Y, Z = np.meshgrid(*coords, indexing="ij")
-        # each family of corner triangles (one per corner of the node grid's rectangles) on the tensor
-        # grid of the rectangles' centres: where resample_elements interpolates them
+        # the four families of corner triangles (one per corner of the node grid's rectangles, _triangles'
+        # order), each on the tensor grid of the rectangles' centres, z fastest: where resample_elements
+        # interpolates them
         self._rectangles = [0.5 * (c[1:] + c[:-1]) for c in coords]
+        self._families = [self._rectangles[::-1]] * 4
         corner = np.stack([Y.ravel()[flat[:, 0]], Z.ravel()[flat[:, 0]]])
         self._edge_mid = 0.5 * (corner + np.stack([Y.ravel()[flat[:, 1]], Z.ravel()[flat[:, 2]]]))
         self._corner = corner
@@ -251,15 +253,9 @@ class DualMesh:
         of the same domain) on this mesh's triangles: within each family of corner triangles,
         piecewise-linear in the rectangle centres (constant beyond the outer ones), as the FV faces'
         :func:`~rheoflow.solvers.sequencing.interpolate_faces` does per family of faces."""
-        from .sequencing import _resample
+        from .sequencing import resample_families
 
-        n_from = len(source._rectangles[0]) * len(source._rectangles[1])
-        blocks = np.split(np.asarray(values, float), 4, axis=1)
-        assert blocks[0].shape[1] == n_from  # four families of one tensor grid each (_triangles)
-        shape = (len(values), *(len(c) for c in source._rectangles))
-        # _resample takes the first axis's points fastest, i.e. the last array index: (z, y) here
-        return np.concatenate([_resample(b.reshape(shape), source._rectangles[::-1], self._rectangles[::-1])
-                               .reshape(len(values), -1) for b in blocks], axis=1)
+        return resample_families(np.asarray(values, float), source._families, self._families)
 
     def floor(self, u, r) -> float:
         """|R|_2 that round-off alone can produce: each gradient carries ``eps_mach`` times its

@@ -350,7 +350,7 @@ def _add(rec, sub):
     rec.iterations += sub.iterations
     rec.linear_solves += sub.linear_solves
     rec.history += sub.history
-    rec.converged, rec.message, rec.floor = sub.converged, sub.message, sub.floor
+    rec.converged, rec.message, rec.floor, rec.stalled = sub.converged, sub.message, sub.floor, sub.stalled
 
 
 def face_strain(disc, u):
@@ -523,7 +523,6 @@ class _Updates:
                               self.max_iterations - self.rec.iterations - self.out.iterations, self.progress,
                               stall_window=window)
         _add(self.out, sub)
-        self.out.stalled = sub.stalled
         lam, strain, defect = prox.defect(x, level)
         self.out.defect = defect / self.ref
         return x, lam, strain

@@ -18,8 +18,9 @@ class DualVariable:
     """What the primal-dual linearisations share: the dual variable ``w = tau_y r(|g|) g`` of the yield
     part of the stress (on the FV faces, :class:`PrimalDual`, or the P1 triangles,
     :class:`TrianglePrimalDual`), its consistent start, its move after each accepted step and its
-    restart. A subclass gives the strain-rate vector of an iterate (``_strain_rate``) and of a step
-    (``_strain_step``) and the pressure where ``w`` lives (``_pressure``); its ``residual_and_jacobian``
+    restart, and its carry from a coarser grid of a sequence. A subclass gives the strain-rate vector of
+    an iterate (``_strain_rate``) and of a step (``_strain_step``), the pressure where ``w`` lives
+    (``_pressure``) and a coarse grid's ``w`` resampled onto its own (``_resampled``); its ``residual_and_jacobian``
     sets ``_state = (g, e, tau_y, r, r')`` at the step's start."""
 
     RESTART_BELOW = 1.0 / 64
@@ -33,6 +34,19 @@ class DualVariable:
         solves, e.g. at a larger eps), not for the law about to be solved: ``tau_y r(|g|) g`` of the
         strain-rate vector ``g`` of ``u``, as ``residual_and_jacobian`` starts it."""
         self.w = self._consistent(self._strain_rate(u), law)
+
+    def carry(self, coarse: "DualVariable", source, target, law) -> bool:
+        """Start from the dual variable of ``coarse`` (converged for ``law`` on ``source``'s coarser grid),
+        resampled onto ``target``'s faces or triangles (``_resampled``) and projected onto
+        ``|w| <= tau_y``. The stress is as smooth as the velocity where the strain rate is not: started
+        from the consistent value of the interpolated velocity instead, the first Newton steps on each
+        finer grid were cut by the line search to 1/16-1/2 (FV heap 576 x 640: four damped steps per
+        grid, none with the carried stress; 128 x 128: three to five, two of 1/2 with it).
+        Returns whether a dual variable was carried."""
+        if coarse.w is None:
+            return False
+        self.w = _onto_yield_disc(self._resampled(coarse, source, target), law.yield_stress(self._pressure))
+        return True
 
     def accept(self, du, alpha):
         """``w`` moves by ``alpha`` toward its linearised update and is projected onto ``|w| <= tau_y``
@@ -88,20 +102,9 @@ class PrimalDual(DualVariable):
         return (isinstance(law, YieldStressLaw) and law.regularization.kind != "none"
                 and not problem.equations)
 
-    def carry(self, coarse: "PrimalDual", source, target, law) -> bool:
-        """Start from the dual variable of ``coarse`` (converged for ``law`` on ``source``'s coarser grid),
-        interpolated to ``target``'s faces and projected onto ``|w| <= tau_y``. The stress is as smooth
-        as the velocity where the strain rate is not: started from the consistent value of the
-        interpolated velocity instead, the first Newton steps on each finer grid were cut by the line
-        search to 1/16-1/2 (heap 576 x 640: four damped steps per grid, none with the carried stress;
-        128 x 128: three to five, two of 1/2 with it).
-        Returns whether a dual variable was carried."""
-        if coarse.w is None:
-            return False
-        w = interpolate_faces(coarse.w, source, target)
-        tau_y = law.yield_stress(self.disc.face_pressure)
-        self.w = _onto_yield_disc(w, tau_y)
-        return True
+    def _resampled(self, coarse, source, target):
+        """The coarse faces' dual variable on these faces (:func:`~rheoflow.solvers.sequencing.interpolate_faces`)."""
+        return interpolate_faces(coarse.w, source, target)
 
     def residual_and_jacobian(self, u, law):
         d = self.disc
@@ -174,15 +177,10 @@ class TrianglePrimalDual(DualVariable):
     def _strain_step(self, du):
         return (self.op.G @ du).reshape(self._state[0].shape)
 
-    def carry(self, coarse: "TrianglePrimalDual", source, target, law) -> bool:
-        """Start from the dual variable of ``coarse`` (converged for ``law`` on the coarser grid of
-        ``source``), resampled onto this mesh's triangles (:meth:`~rheoflow.solvers.dual_mesh.DualMesh.
-        resample_elements`) and projected onto ``|w| <= tau_y``, as :meth:`PrimalDual.carry` on the
-        faces. Returns whether a dual variable was carried."""
-        if coarse.w is None:
-            return False
-        self.w = _onto_yield_disc(self.op.resample_elements(coarse.w, coarse.op), law.yield_stress(self.op.pressure))
-        return True
+    def _resampled(self, coarse, source, target):
+        """The coarse mesh's dual variable on these triangles (:meth:`~rheoflow.solvers.dual_mesh.DualMesh.
+        resample_elements`)."""
+        return self.op.resample_elements(coarse.w, coarse.op)
 
     def residual_and_jacobian(self, u, law):
         op = self.op

@@ -100,12 +100,19 @@ def face_families(problem: Problem) -> list[list[np.ndarray]]:
 def interpolate_faces(w: np.ndarray, source: Problem, target: Problem) -> np.ndarray:
     """A vector field on the faces (``(dim, n_faces)``, FiPy face order) of ``source``'s grid on
     ``target``'s: piecewise-linear within each family of faces (:func:`face_families`)."""
+    return resample_families(w, face_families(source), face_families(target))
+
+
+def resample_families(values: np.ndarray, sources, targets) -> np.ndarray:
+    """A field ``values`` (``(k, n)``) stored family after family, each family on a tensor grid of points
+    (``sources``: per family one array per axis, the first axis fastest), resampled family by family
+    onto the grids ``targets``: piecewise-linear, constant beyond the outer points."""
     parts, start = [], 0
-    for points, new in zip(face_families(source), face_families(target)):
+    for points, new in zip(sources, targets):
         shape = [len(p) for p in points][::-1]
-        block = w[:, start:start + int(np.prod(shape))].reshape(len(w), *shape)
+        block = values[:, start:start + int(np.prod(shape))].reshape(len(values), *shape)
         start += int(np.prod(shape))
-        parts.append(_resample(block, points, new).reshape(len(w), -1))
+        parts.append(_resample(block, points, new).reshape(len(values), -1))
     return np.concatenate(parts, axis=1)
 
 

@@ -162,7 +162,7 @@ def one_discretization_per_law(cases: list[Case]) -> None:
     on its most accurate one)."""
     from ..errors import NoSteadyFlowError
 
-    first: dict[str, tuple] = {}
+    first: dict[tuple[str, str], tuple] = {}  # (law, scene) -> (its first case, that case's choice)
     for case in cases:
         cfg = case.config
         solver = cfg.solver.cls(cfg.solver.params)
